@@ -15,6 +15,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from predyn.model.schema import Dof, Model
+from predyn.rotations import rpy
 
 
 @dataclass(frozen=True)
@@ -35,16 +36,6 @@ def constant_part(dof: Dof) -> np.ndarray:
     return np.array(
         [[ct, -st * ca, st * sa, dof.a * ct], [st, ct * ca, -ct * sa, dof.a * st], [0, sa, ca, dof.d], [0, 0, 0, 1.0]]
     )
-
-
-def rpy(rotation: np.ndarray) -> tuple[float, float, float]:
-    """URDF roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix."""
-    r = rotation
-    pitch = float(np.arctan2(-r[2, 0], np.hypot(r[0, 0], r[1, 0])))
-    if np.hypot(r[0, 0], r[1, 0]) > 1e-9:
-        return float(np.arctan2(r[2, 1], r[2, 2])), pitch, float(np.arctan2(r[1, 0], r[0, 0]))
-    # gimbal lock: only roll − yaw (pitch = +90°) or roll + yaw (pitch = −90°) is defined
-    return float(np.arctan2(-r[1, 2], r[1, 1])), pitch, 0.0
 
 
 def _num(value: float) -> str:

@@ -13,10 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from predyn.dynamics.backend import snap
 from predyn.model import anthropometry as anth
 from predyn.model import limits
 from predyn.model.dh_fit import AxisLine, fit_branch
 from predyn.model.schema import Dof, FootPoint, Model, Segment, Sphere
+from predyn.rotations import clean_transform
 
 MIRROR = np.diag([1.0, -1.0, 1.0])
 X, Y, Z = np.eye(3)
@@ -241,8 +243,8 @@ def build(stature: float = 1.70, mass: float = 78.5, sex: str = "male") -> Model
             lo, hi, t_lo, t_hi = limits.for_dof(spec.name, mass)
             dofs.append(Dof(
                 name=spec.name, branch=branch, parent=parent if k == 0 else joints[k - 1].name,
-                kind=spec.kind, theta=row.theta, d=row.d, a=row.a, alpha=row.alpha,
-                origin=origin if k == 0 else np.eye(4),
+                kind=spec.kind, theta=row.theta, d=snap(row.d), a=snap(row.a), alpha=row.alpha,
+                origin=clean_transform(origin) if k == 0 else np.eye(4),
                 lower=lo, upper=hi, torque_lower=t_lo, torque_upper=t_hi,
                 actuated=branch != "global", mirror=limits.mirror_rule(spec.name),
             ))

@@ -1,0 +1,126 @@
+"""The ``predyn`` command line. Bad input: one line on stderr, exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from predyn import __version__
+from predyn.errors import InputError
+from predyn.model.io import load_model, model_to_toml
+from predyn.tables import write_atomic
+
+
+def _model_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", nargs="?", default=None, help="model file (TOML); default: the shipped 50th-percentile male")
+
+
+def _write_or_print(text: str, out: str | None) -> None:
+    if out:
+        write_atomic(Path(out), text)
+    else:
+        sys.stdout.write(text)
+
+
+def cmd_model_new(args: argparse.Namespace) -> int:
+    from predyn.model.human import build
+
+    if not 1.0 <= args.stature <= 2.3:
+        raise InputError("--stature", "", f"{args.stature} m is outside 1.0-2.3 m")
+    if not 20.0 <= args.mass <= 250.0:
+        raise InputError("--mass", "", f"{args.mass} kg is outside 20-250 kg")
+    _write_or_print(model_to_toml(build(args.stature, args.mass, args.sex)), args.out)
+    return 0
+
+
+def standing_configuration(model) -> np.ndarray:
+    """Upright standing: all DOFs 0, hip point at its standing height."""
+    q = np.zeros(model.n_dof)
+    q[model.index("pelvis_tz")] = float(model.info.get("standing_hip_height", 0.0))
+    return q
+
+
+def cmd_model_check(args: argparse.Namespace) -> int:
+    from predyn.dynamics.lagrange import inverse_dynamics
+
+    model = load_model(args.model)
+    g = float(np.linalg.norm(model.gravity))
+    print(f"model      {model.name}  ({args.model or 'shipped default'})")
+    print(f"DOFs       {model.n_dof} ({sum(d.actuated for d in model.dofs)} actuated), "
+          f"{len(model.segments)} segments, {len(model.foot_points)} foot points, {len(model.spheres)} spheres")
+    print(f"body mass  {model.total_mass:.2f} kg, weight {model.total_mass * g:.1f} N")
+    n = model.n_dof
+    tau = inverse_dynamics(model, standing_configuration(model), np.zeros(n), np.zeros(n))
+    print("\nstatic generalized forces, upright standing, no ground contact (N·m; N for translations):")
+    print(f"{'dof':24s} {'tau':>10s} {'lower':>9s} {'upper':>9s}")
+    for dof, t in zip(model.dofs, tau):
+        print(f"{dof.name:24s} {t:10.3f} {dof.torque_lower:9.1f} {dof.torque_upper:9.1f}")
+    return 0
+
+
+def cmd_model_urdf(args: argparse.Namespace) -> int:
+    from predyn.urdf import to_urdf
+
+    _write_or_print(to_urdf(load_model(args.model)), args.out)
+    return 0
+
+
+def cmd_inverse(args: argparse.Namespace) -> int:
+    from predyn.inverse import write_torques
+
+    if len(args.paths) not in (1, 2):
+        raise InputError("predyn inverse", "", "expected [MODEL] DIR")
+    model = load_model(args.paths[0] if len(args.paths) == 2 else None)
+    out = write_torques(model, Path(args.paths[-1]))
+    print(f"wrote {out}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="predyn", description="Predictive dynamics of a 55-DOF digital human.")
+    p.add_argument("--version", action="version", version=f"predyn {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    model = sub.add_parser("model", help="write, check or export a model").add_subparsers(dest="action", required=True)
+    new = model.add_parser("new", help="a model file from stature, mass and sex (de Leva 1996)")
+    new.add_argument("--stature", type=float, default=1.70, help="m (default 1.70)")
+    new.add_argument("--mass", type=float, default=78.5, help="kg (default 78.5)")
+    new.add_argument("--sex", choices=("male", "female"), default="male")
+    new.add_argument("-o", "--out", help="file to write (default: standard output)")
+    new.set_defaults(func=cmd_model_new)
+    check = model.add_parser("check", help="read and check a model, print a summary and standing torques")
+    _model_arg(check)
+    check.set_defaults(func=cmd_model_check)
+    urdf = model.add_parser("urdf", help="the model as URDF")
+    _model_arg(urdf)
+    urdf.add_argument("-o", "--out", help="file to write (default: standard output)")
+    urdf.set_defaults(func=cmd_model_urdf)
+
+    inv = sub.add_parser("inverse", help="joint torques of a recorded motion: DIR/torques.csv")
+    inv.add_argument("paths", nargs="+", metavar="[MODEL] DIR",
+                     help="optional model file, then the directory with motion.csv, velocities.csv, accelerations.csv")
+    inv.set_defaults(func=cmd_inverse)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"predyn: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. `predyn model urdf | head`
+        sys.stdout = open(os.devnull, "w")
+        return 0
+    except KeyboardInterrupt:
+        print("predyn: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

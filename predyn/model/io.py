@@ -1,0 +1,223 @@
+"""Read and write the model file (TOML), with every entry checked.
+
+Layout: ``[model]`` (name, gravity, ``[model.info]``), then ``[[dof]]``,
+``[[segment]]``, ``[[foot_point]]`` and ``[[sphere]]`` arrays of tables. Lengths in
+m, masses in kg, inertias in kg·m² about the segment COM in link-frame axes (URDF
+order ixx, iyy, izz, ixy, ixz, iyz), angles in degrees wherever a key ends in ``_deg``.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from predyn.errors import InputError
+from predyn.model.schema import BRANCHES, Dof, FootPoint, Model, Segment, Sphere
+from predyn.tomlcheck import Table, load_toml
+from predyn.rotations import clean_transform, rotation_rpy, rpy
+
+DEFAULT_MODEL = "male50.toml"
+
+
+def _named(t: Table) -> str:
+    """Read the entry's name and use it in every later message about the entry."""
+    name = t.string("name")
+    t.where = f"{t.where} {name!r}"
+    return name
+
+
+def _read_dof(t: Table) -> Dof:
+    name = _named(t)
+    kind = t.string("type", choices=("revolute", "prismatic"))
+    unit = "limits_deg" if kind == "revolute" else "limits_m"
+    other = "limits_m" if kind == "revolute" else "limits_deg"
+    if t.has(other):
+        raise t.fail(f"a {kind} DOF takes {unit!r}, not {other!r}", other)
+    lo, hi = t.vector(unit, 2)
+    if lo > hi:
+        raise t.fail(f"lower limit {lo} is above upper limit {hi}", unit)
+    t_lo, t_hi = t.vector("torque_limits", 2)
+    if t_lo > t_hi:
+        raise t.fail(f"lower torque limit {t_lo} is above upper limit {t_hi}", "torque_limits")
+    if kind == "revolute":
+        lo, hi = np.radians(lo), np.radians(hi)
+    origin = np.eye(4)
+    if t.has("origin_xyz") or t.has("origin_rpy_deg"):
+        origin[:3, 3] = t.vector("origin_xyz", 3, [0.0, 0.0, 0.0])
+        origin[:3, :3] = rotation_rpy(*np.radians(t.vector("origin_rpy_deg", 3, [0.0, 0.0, 0.0])))
+    parent = t.string("parent")
+    dof = Dof(
+        name=name, branch=t.string("branch", choices=BRANCHES), parent=None if parent == "world" else parent,
+        kind=kind, theta=float(np.radians(t.number("theta_deg"))), d=t.number("d"), a=t.number("a"),
+        alpha=float(np.radians(t.number("alpha_deg"))), origin=clean_transform(origin),
+        lower=float(lo), upper=float(hi), torque_lower=t_lo, torque_upper=t_hi,
+        actuated=t.boolean("actuated"), mirror=t.string("mirror", choices=("swap", "keep", "negate")),
+    )
+    t.done()
+    return dof
+
+
+def _inertia(t: Table) -> np.ndarray:
+    ixx, iyy, izz, ixy, ixz, iyz = t.vector("inertia", 6)
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    eig = np.linalg.eigvalsh(inertia)
+    if eig[0] <= 0:
+        raise t.fail(f"inertia is not positive definite (eigenvalues {eig.round(8).tolist()})", "inertia")
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        raise t.fail("inertia violates the triangle inequality (no real body has it)", "inertia")
+    return inertia
+
+
+def _ordered(dofs: list[Dof], source: str) -> list[Dof]:
+    """DOFs in topological order; a missing parent or a cycle is an input error."""
+    names = {d.name for d in dofs}
+    for i, d in enumerate(dofs):
+        if d.parent is not None and d.parent not in names:
+            raise InputError(source, f"[[dof]] #{i + 1} {d.name!r}.parent",
+                             f"names {d.parent!r}, which is no DOF of this model (use 'world' for the root)")
+    placed: list[Dof] = []
+    done: set[str] = set()
+    pending = list(dofs)
+    while pending:  # keeps the file's order wherever it already has parents first
+        ready = next((d for d in pending if d.parent is None or d.parent in done), None)
+        if ready is None:
+            raise InputError(source, f"[[dof]] {pending[0].name!r}.parent", "the parents form a cycle")
+        placed.append(ready)
+        done.add(ready.name)
+        pending.remove(ready)
+    return placed
+
+
+def _unique(names: list[str], source: str, kind: str) -> None:
+    seen: set[str] = set()
+    for i, n in enumerate(names):
+        if n in seen:
+            raise InputError(source, f"[[{kind}]] #{i + 1}", f"duplicate name {n!r}")
+        seen.add(n)
+
+
+def _link(t: Table, dof_names: set[str]) -> str:
+    link = t.string("link")
+    if link not in dof_names:
+        raise t.fail(f"names {link!r}, which is no DOF of this model", "link")
+    return link
+
+
+def read_model(path: str | Path) -> Model:
+    """Load and check a model file; raises InputError on the first problem."""
+    source = str(path)
+    root = Table(load_toml(Path(path)), source, "")
+    head = root.table("model")
+    name = head.string("name")
+    gravity = np.array(head.vector("gravity", 3, [0.0, 0.0, -9.81]))
+    info = dict(head.raw("info", {}))
+    head.done()
+    dofs = [_read_dof(t) for t in root.tables("dof")]
+    if not dofs:
+        raise InputError(source, "[[dof]]", "the model has no DOF")
+    _unique([d.name for d in dofs], source, "dof")
+    dofs = _ordered(dofs, source)
+    dof_names = {d.name for d in dofs}
+
+    segments = []
+    for t in root.tables("segment"):
+        seg = Segment(_named(t), _link(t, dof_names), t.number("mass", positive=True),
+                      np.array(t.vector("com", 3)), _inertia(t))
+        t.done()
+        segments.append(seg)
+    _unique([s.name for s in segments], source, "segment")
+    feet = []
+    for t in root.tables("foot_point"):
+        fp = FootPoint(_named(t), _link(t, dof_names), np.array(t.vector("offset", 3)),
+                       t.string("foot", choices=("l", "r")))
+        t.done()
+        feet.append(fp)
+    _unique([f.name for f in feet], source, "foot_point")
+    spheres = []
+    for t in root.tables("sphere"):
+        sp = Sphere(_named(t), _link(t, dof_names), np.array(t.vector("offset", 3)),
+                    t.number("radius", positive=True))
+        t.done()
+        spheres.append(sp)
+    _unique([s.name for s in spheres], source, "sphere")
+    root.done()
+    if not segments:
+        raise InputError(source, "[[segment]]", "the model has no segment with mass")
+    return Model(name, tuple(dofs), tuple(segments), tuple(feet), tuple(spheres), gravity, info)
+
+
+def default_model_path() -> Path:
+    """The shipped 50th-percentile male (≈ 770 N, 1.70 m)."""
+    return Path(str(resources.files("predyn") / "data" / DEFAULT_MODEL))
+
+
+def load_model(path: str | Path | None = None) -> Model:
+    """A model file, or the shipped default when ``path`` is None."""
+    return read_model(default_model_path() if path is None else path)
+
+
+def _fmt(value: float) -> str:
+    return repr(float(value))
+
+
+def _deg(radians: float) -> float:
+    """Degrees for a person to read, rounded to 1e-10° (far below any model accuracy)."""
+    return round(float(np.degrees(radians)), 10) + 0.0
+
+
+def _vec(values) -> str:
+    return "[" + ", ".join(_fmt(v) for v in values) + "]"
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[\n" + "".join(f"  {_toml_value(v)},\n" for v in value) + "]"
+    return _fmt(value)
+
+
+def model_to_toml(model: Model) -> str:
+    """The model file text: units in the header, sources kept in ``[model.info]``."""
+    out = [
+        "# predyn model file: a 55-DOF digital human (edit freely; `predyn model check FILE`)",
+        "# Units: m, kg, kg·m², N, N·m; angles in degrees where the key ends in _deg.",
+        "# Each [[dof]] is one DH transform: origin · Rz(theta + q) · Tz(d) · Tx(a) · Rx(alpha)",
+        "# (q is added to d for a prismatic DOF); its frame is the frame of the link it moves.",
+        "# torque_limits are [lower, upper] in N·m (N for prismatic); 0 for unactuated DOFs.",
+        "",
+        "[model]",
+        f"name = {_toml_value(model.name)}",
+        f"gravity = {_vec(model.gravity)}",
+        "",
+        "[model.info]",
+    ]
+    out += [f"{k} = {_toml_value(v)}" for k, v in model.info.items()]
+    for d in model.dofs:
+        lo, hi = (_deg(d.lower), _deg(d.upper)) if d.kind == "revolute" else (d.lower, d.upper)
+        out += ["", "[[dof]]", f'name = "{d.name}"', f'branch = "{d.branch}"',
+                f'parent = "{d.parent or "world"}"', f'type = "{d.kind}"',
+                f"theta_deg = {_fmt(_deg(d.theta))}", f"d = {_fmt(d.d)}", f"a = {_fmt(d.a)}",
+                f"alpha_deg = {_fmt(_deg(d.alpha))}"]
+        if not np.array_equal(d.origin, np.eye(4)):
+            out += [f"origin_xyz = {_vec(d.origin[:3, 3])}",
+                    f"origin_rpy_deg = {_vec([_deg(a) for a in rpy(d.origin[:3, :3])])}"]
+        out += [f"{'limits_deg' if d.kind == 'revolute' else 'limits_m'} = {_vec([lo, hi])}",
+                f"torque_limits = {_vec([d.torque_lower, d.torque_upper])}",
+                f"actuated = {_toml_value(d.actuated)}", f'mirror = "{d.mirror}"']
+    for s in model.segments:
+        i = s.inertia
+        out += ["", "[[segment]]", f'name = "{s.name}"', f'link = "{s.link}"', f"mass = {_fmt(s.mass)}",
+                f"com = {_vec(s.com)}",
+                f"inertia = {_vec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"]
+    for f in model.foot_points:
+        out += ["", "[[foot_point]]", f'name = "{f.name}"', f'link = "{f.link}"', f"offset = {_vec(f.offset)}",
+                f'foot = "{f.foot}"']
+    for s in model.spheres:
+        out += ["", "[[sphere]]", f'name = "{s.name}"', f'link = "{s.link}"', f"offset = {_vec(s.offset)}",
+                f"radius = {_fmt(s.radius)}"]
+    return "\n".join(out) + "\n"

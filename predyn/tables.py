@@ -1,0 +1,100 @@
+"""CSV tables of the run directory (DESIGN §5): read by column name, written atomically."""
+
+from __future__ import annotations
+
+import csv
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from predyn.errors import InputError
+
+CONTACT_COLUMNS = ("time", "foot", "link", "fx", "fy", "fz", "px", "py", "pz", "mz")
+
+
+def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    try:
+        with open(path, newline="") as fh:
+            rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    except FileNotFoundError:
+        raise InputError(str(path), "", "file not found") from None
+    if not rows:
+        raise InputError(str(path), "", "empty file, expected a header line and data rows")
+    return [h.strip() for h in rows[0]], rows[1:]
+
+
+def _floats(path: Path, column: str, values: list[str], line0: int = 2) -> np.ndarray:
+    out = np.empty(len(values))
+    for k, v in enumerate(values):
+        try:
+            out[k] = float(v)
+        except ValueError:
+            raise InputError(str(path), f"line {line0 + k}, column {column!r}", f"{v!r} is not a number") from None
+    if not np.all(np.isfinite(out)):
+        raise InputError(str(path), f"column {column!r}", "contains a non-finite value")
+    return out
+
+
+def read_dof_table(path: Path, dof_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """``time`` (m,) and values (m, n_dof) in ``dof_names`` order, columns matched by name."""
+    header, rows = _rows(path)
+    wanted = ["time", *dof_names]
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise InputError(str(path), "header", f"missing column {missing[0]!r}{more}; "
+                         "expected 'time' and one column per DOF of the model")
+    extra = [c for c in header if c not in wanted]
+    if extra:
+        print(f"predyn: note: {path}: ignoring columns not in the model: {', '.join(extra)}", file=sys.stderr)
+    if not rows:
+        raise InputError(str(path), "", "no data rows")
+    for k, r in enumerate(rows):
+        if len(r) != len(header):
+            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
+    cols = {name: _floats(path, name, [r[i] for r in rows]) for i, name in enumerate(header) if name in wanted}
+    return cols["time"], np.column_stack([cols[n] for n in dof_names])
+
+
+def read_contacts(path: Path) -> list[dict]:
+    """Rows of ``contacts.csv`` as dicts: time, foot, link (str) and floats for the rest."""
+    header, rows = _rows(path)
+    missing = [c for c in CONTACT_COLUMNS if c not in header]
+    if missing:
+        raise InputError(str(path), "header", f"missing column {missing[0]!r}; expected {', '.join(CONTACT_COLUMNS)}")
+    at = {c: header.index(c) for c in CONTACT_COLUMNS}
+    out = []
+    for k, r in enumerate(rows):
+        if len(r) != len(header):
+            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
+        row = {c: r[at[c]].strip() for c in ("foot", "link")}
+        for c in CONTACT_COLUMNS:
+            if c not in row:
+                row[c] = float(_floats(path, c, [r[at[c]]], k + 2)[0])
+        out.append(row)
+    return out
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a file so that readers see either the old content or the whole new one."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def table_text(header: Sequence[str], rows: np.ndarray | list[Sequence]) -> str:
+    """CSV text with full float precision (repr), one header line."""
+    lines = [",".join(header)]
+    for row in rows:
+        lines.append(",".join(v if isinstance(v, str) else repr(float(v)) for v in row))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,86 @@
+"""`predyn inverse [MODEL] DIR`: the classic inverse-dynamics tool on CSV files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import random_state
+from pinref import PinTwin
+from predyn.cli import main
+from predyn.dynamics.kinematics import link_poses
+from predyn.dynamics.lagrange import ExternalLoad
+from predyn.tables import read_dof_table, table_text
+
+
+def write_motion(directory, model, rng, rows=4, shuffle=True):
+    names = model.dof_names
+    order = list(rng.permutation(len(names))) if shuffle else list(range(len(names)))
+    header = ["time", *[names[i] for i in order]]
+    times = np.arange(rows) * 0.01
+    states = [random_state(model, rng) for _ in range(rows)]
+    for k, fname in enumerate(("motion.csv", "velocities.csv", "accelerations.csv")):
+        values = np.array([s[k] for s in states])[:, order]
+        (directory / fname).write_text(table_text(header, np.column_stack([times, values])))
+    return times, states
+
+
+def test_inverse_matches_pinocchio_with_contacts(tmp_path, model, rng, capsys):
+    times, states = write_motion(tmp_path, model, rng)
+    rows, expected_loads = [], []
+    for t, (q, _, _) in zip(times, states):
+        pose = link_poses(model, q)[model.index("toe_dorsiflexion_r")]
+        world = pose[:3, 3] + np.array([0.01, 0.0, -0.02])
+        f = np.array([20.0, -5.0, 600.0])
+        rows.append([str(t), "r", "toe_dorsiflexion_r", *f, *world, 3.0])
+        local = pose[:3, :3].T @ (world - pose[:3, 3])
+        expected_loads.append([ExternalLoad("toe_dorsiflexion_r", local, f, np.array([0, 0, 3.0]))])
+    (tmp_path / "contacts.csv").write_text(table_text(
+        ["time", "foot", "link", "fx", "fy", "fz", "px", "py", "pz", "mz"], rows))
+    assert main(["inverse", str(tmp_path)]) == 0
+    t_out, tau = read_dof_table(tmp_path / "torques.csv", model.dof_names)
+    assert np.allclose(t_out, times)
+    twin = PinTwin(model)
+    for k, (q, qd, qdd) in enumerate(states):
+        ref = twin.rnea(q, qd, qdd, expected_loads[k])
+        assert np.max(np.abs(tau[k] - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+
+def test_inverse_accepts_an_explicit_model_file(tmp_path, model, rng):
+    from predyn.model.io import default_model_path
+
+    write_motion(tmp_path, model, rng, rows=2)
+    assert main(["inverse", str(default_model_path()), str(tmp_path)]) == 0
+    assert (tmp_path / "torques.csv").exists()
+
+
+def test_missing_dof_column_is_named_and_nothing_is_written(tmp_path, model, rng, capsys):
+    write_motion(tmp_path, model, rng, rows=2, shuffle=False)
+    motion = tmp_path / "motion.csv"
+    lines = motion.read_text().splitlines()
+    cut = lambda line: ",".join(v for i, v in enumerate(line.split(",")) if i != 11)  # noqa: E731
+    motion.write_text("\n".join(cut(x) for x in lines) + "\n")
+    assert main(["inverse", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{motion}: header: missing column '{model.dof_names[10]}'" in err
+    assert not (tmp_path / "torques.csv").exists()
+
+
+@pytest.mark.parametrize("problem", ["not-a-number", "times"])
+def test_bad_numbers_and_mismatched_times_are_reported(tmp_path, model, rng, capsys, problem):
+    write_motion(tmp_path, model, rng, rows=3)
+    vel = tmp_path / "velocities.csv"
+    lines = vel.read_text().splitlines()
+    fields = lines[2].split(",")
+    if problem == "not-a-number":
+        fields[3] = "abc"
+        words = "'abc' is not a number"
+    else:
+        fields[0] = "0.5"
+        words = "sample times differ from motion.csv"
+    lines[2] = ",".join(fields)
+    vel.write_text("\n".join(lines) + "\n")
+    assert main(["inverse", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert str(vel) in err and words in err
+    assert not (tmp_path / "torques.csv").exists()
