@@ -80,6 +80,12 @@ def cmd_inverse(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_solve(args: argparse.Namespace) -> int:
+    from predyn.study import main_solve
+
+    return main_solve(args.config, args.out, args.quiet)
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="predyn", description="Predictive dynamics of a 55-DOF digital human.")
     p.add_argument("--version", action="version", version=f"predyn {__version__}")
@@ -99,6 +105,12 @@ def parser() -> argparse.ArgumentParser:
     _model_arg(urdf)
     urdf.add_argument("-o", "--out", help="file to write (default: standard output)")
     urdf.set_defaults(func=cmd_model_urdf)
+
+    solve = sub.add_parser("solve", help="predict a stair-climbing stride: the run directory of DESIGN §5")
+    solve.add_argument("config", help="task file (TOML), e.g. examples/stair_climb.toml")
+    solve.add_argument("--out", required=True, help="run directory to write")
+    solve.add_argument("--quiet", action="store_true", help="no progress line")
+    solve.set_defaults(func=cmd_solve)
 
     inv = sub.add_parser("inverse", help="joint torques of a recorded motion: DIR/torques.csv")
     inv.add_argument("paths", nargs="+", metavar="[MODEL] DIR",

@@ -1,0 +1,63 @@
+"""Clamped uniform cubic B-splines on [0, T]: basis matrices and their exact derivatives.
+
+A profile is q(t) = Σ_j N_j(t) P_j with P the control points; ``basis(times, ...)``
+returns the (len(times), n_ctrl) matrix of N_j (or of its first or second time
+derivative), so profiles at many times are one matrix product with P.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+DEGREE = 3
+
+
+def knots(n_ctrl: int, duration: float) -> np.ndarray:
+    """Clamped uniform knot vector (n_ctrl + 4,) on [0, duration]."""
+    if n_ctrl < DEGREE + 1:
+        raise ValueError(f"a cubic B-spline needs at least {DEGREE + 1} control points")
+    inner = np.linspace(0.0, duration, n_ctrl - DEGREE + 1)
+    return np.concatenate([[0.0] * DEGREE, inner, [duration] * DEGREE])
+
+
+def _basis_degree(t: float, u: np.ndarray, degree: int) -> np.ndarray:
+    """All basis functions of one degree at time t, shape (len(u) − degree − 1,)."""
+    count = len(u) - degree - 1
+    last = len(u) - 2 - DEGREE  # index of the last non-empty span
+    n = np.zeros(len(u) - 1)
+    span = min(int(np.searchsorted(u, t, side="right")) - 1, last)
+    span = max(span, DEGREE)
+    n[span] = 1.0
+    for p in range(1, degree + 1):
+        nxt = np.zeros(len(u) - 1 - p)
+        for i in range(len(nxt)):
+            left = (t - u[i]) / (u[i + p] - u[i]) * n[i] if u[i + p] > u[i] else 0.0
+            right = (u[i + p + 1] - t) / (u[i + p + 1] - u[i + 1]) * n[i + 1] if u[i + p + 1] > u[i + 1] else 0.0
+            nxt[i] = left + right
+        n = nxt
+    return n[:count]
+
+
+def _derivative_weights(u: np.ndarray, degree: int, n_funcs: int) -> np.ndarray:
+    """Matrix D with N'_{i,degree} = Σ_k D[i, k] N_{k, degree−1}."""
+    d = np.zeros((n_funcs, n_funcs + 1))
+    for i in range(n_funcs):
+        if u[i + degree] > u[i]:
+            d[i, i] = degree / (u[i + degree] - u[i])
+        if u[i + degree + 1] > u[i + 1]:
+            d[i, i + 1] = -degree / (u[i + degree + 1] - u[i + 1])
+    return d
+
+
+def basis(times: np.ndarray, n_ctrl: int, duration: float, derivative: int = 0) -> np.ndarray:
+    """(len(times), n_ctrl) values of the basis functions or of their time derivatives (0–2)."""
+    u = knots(n_ctrl, duration)
+    out = []
+    for t in np.atleast_1d(np.asarray(times, dtype=float)):
+        tt = float(np.clip(t, 0.0, duration))
+        values = _basis_degree(tt, u, DEGREE - derivative)
+        for p in range(DEGREE - derivative + 1, DEGREE + 1):
+            n_funcs = len(u) - p - 1
+            values = _derivative_weights(u, p, n_funcs) @ values
+        out.append(values)
+    return np.array(out)

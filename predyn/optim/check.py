@@ -1,0 +1,117 @@
+"""The dense check: every term's worst violation on a grid denser than the nodes.
+
+Run after a solve (and on any motion): it evaluates each term in its own units on a
+grid ``check_factor`` times denser than the optimization nodes, switched-off terms
+included, and says where the worst value occurred. A stair-penetration depth on the
+exact staircase is reported beside the terms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from predyn.optim.plan import SOLE
+from predyn.optim.terms.linear import coupling_rows, mirror_matrix, step_advance
+from predyn.optim.transcription import Transcription
+from predyn.dynamics.kinematics import link_poses, point_position
+
+GEOMETRIC = {"stance_contact", "initial_placement", "foot_strike", "ground_penetration", "stair_avoidance",
+             "self_avoidance"}
+GEOMETRIC_TOLERANCE = 1e-3  # m: penetration, clearance and contact drift between nodes
+TOLERANCE = 1e-6  # every other term, in its own units
+
+
+@dataclass
+class TermCheck:
+    term: str
+    enabled: bool
+    worst: float  # ≥ 0, in ``unit``
+    unit: str
+    time: float | None
+    where: str
+    tolerance: float
+
+    @property
+    def ok(self) -> bool:
+        return self.worst <= self.tolerance
+
+    def as_dict(self) -> dict:
+        return {"enabled": self.enabled, "worst": self.worst, "unit": self.unit, "time": self.time,
+                "where": self.where, "tolerance": self.tolerance, "ok": self.ok}
+
+
+def check_times(tr: Transcription) -> np.ndarray:
+    n = (len(tr.times) - 1) * tr.task.discretization.check_factor + 1
+    return np.linspace(0.0, tr.plan.step_time, n)
+
+
+def _record(out: dict, term: str, enabled: bool, value: float, unit: str, t, where: str) -> None:
+    tol = GEOMETRIC_TOLERANCE if term in GEOMETRIC else TOLERANCE
+    best = out.get(term)
+    if best is None or value > best.worst:
+        out[term] = TermCheck(term, enabled, float(max(value, 0.0)), unit, None if t is None else float(t), where, tol)
+
+
+def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
+    """Worst violation of each term on the dense grid (0 when satisfied everywhere)."""
+    times = check_times(tr)
+    q, qd, qdd = tr.profiles(x, times)
+    kinds = [tr.kind_at(t, k == 0) for k, t in enumerate(times)]
+    out: dict[str, TermCheck] = {}
+    for kind, (_, check_fn) in tr.functions.items():
+        idx = [k for k, kk in enumerate(kinds) if kk == kind]
+        if not idx:
+            continue
+        rows = tr.builders[kind].rows
+        shares = np.array([[tr.plan.trailing_share(times[k]) for k in idx]])
+        values = np.asarray(check_fn.map(len(idx))(q[idx].T, qd[idx].T, qdd[idx].T, shares))
+        for r, row in enumerate(rows):
+            v = values[r]
+            viol = np.maximum(row.true_lower - v, 0) + np.maximum(v - row.true_upper, 0)
+            k = int(np.argmax(viol))
+            _record(out, row.term, row.term in tr.task.terms, float(viol[k]), row.unit, times[idx[k]], row.label)
+    _linear_checks(tr, x, times, q, out)
+    return out
+
+
+def _linear_checks(tr: Transcription, x: np.ndarray, times: np.ndarray, q: np.ndarray, out: dict) -> None:
+    model, task = tr.model, tr.task
+    lo = np.array([d.lower for d in model.dofs])
+    hi = np.array([d.upper for d in model.dofs])
+    viol = np.maximum(lo - q, 0) + np.maximum(q - hi, 0)
+    k, i = np.unravel_index(int(np.argmax(viol)), viol.shape)
+    _record(out, "joint_limits", "joint_limits" in task.terms, float(viol[k, i]), "rad or m", times[k],
+            model.dofs[i].name)
+    ends = tr.profiles(x, np.array([0.0, tr.plan.step_time]))
+    s = mirror_matrix(model)
+    a = step_advance(model, task.stairs.step_length, task.stairs.step_height)
+    pos = np.abs(ends[0][1] - s @ ends[0][0] - a)
+    vel = np.abs(ends[1][1] - s @ ends[1][0])
+    worst = max((pos.max(), "position", int(pos.argmax())), (vel.max(), "velocity", int(vel.argmax())))
+    _record(out, "symmetry", "symmetry" in task.terms, float(worst[0]), "rad or m (/s)", tr.plan.step_time,
+            f"{worst[1]} of {model.dofs[worst[2]].name}")
+    gain = task.all_terms["arm_leg_coupling"]["gain"]
+    for label, c in coupling_rows(model, gain):
+        r = np.abs(q @ c)
+        k = int(np.argmax(r))
+        _record(out, "arm_leg_coupling", "arm_leg_coupling" in task.terms, float(r[k]), "rad", times[k], label)
+
+
+def stair_penetration(tr: Transcription, x: np.ndarray, times: np.ndarray | None = None) -> dict:
+    """Deepest any sole point goes below the exact stair surface: depth (m), time, point."""
+    model = tr.model
+    times = check_times(tr) if times is None else times
+    q, _, _ = tr.profiles(x, times)
+    points = [fp for fp in model.foot_points if fp.name[:-2] in SOLE]
+    best = {"depth": 0.0, "time": None, "point": None}
+    for k, t in enumerate(times):
+        poses = link_poses(model, q[k])
+        for fp in points:
+            p = point_position(poses[model.index(fp.link)], fp.offset).ravel()
+            depth = float(tr.plan.stairs.surface_height(p[0]) - p[2])
+            if depth > best["depth"]:
+                best = {"depth": depth, "time": float(t), "point": fp.name}
+    return best

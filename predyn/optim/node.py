@@ -1,0 +1,165 @@
+"""What one time node of the step knows, as CasADi SX expressions.
+
+A :class:`NodeBuilder` holds the symbols of one node (q, q̇, q̈ and the trailing
+foot's load share), the quantities every term needs (link poses, foot points, the
+ground reaction) computed once, and the rows the terms add. Each row keeps its term,
+a label (a DOF, a point, an edge), its bounds on the nodes (with the term's margin)
+and its true bounds, used by the dense check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from predyn.dynamics.kinematics import joint_frame, link_poses, point_position
+from predyn.dynamics.lagrange import ExternalLoad, inverse_dynamics
+from predyn.model.schema import Model
+
+INF = float("inf")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One scalar constraint of a node: nlp bounds (scaled units) and true bounds (own units)."""
+
+    term: str
+    label: str
+    lower: float
+    upper: float
+    true_lower: float
+    true_upper: float
+    unit: str
+    nlp: bool  # False: reported by the check, left out of the NLP (implied by other rows)
+
+
+@dataclass
+class FootLoad:
+    """The ground's push on one foot: share of the total, reference offset d_k, tread height."""
+
+    foot: str
+    link: str
+    share: ca.SX
+    offset: ca.SX  # (3, 1) d_k: this foot's CoP offset from the shared one, m
+    height: float  # m, the tread it stands on
+
+
+@dataclass
+class NodeBuilder:
+    """Symbols and rows of one kind of node ("ds", "ss" or "strike")."""
+
+    model: Model
+    kind: str
+    enabled: frozenset[str] = frozenset()  # terms whose rows go into the NLP; the others are only checked
+    rows: list[Row] = field(default_factory=list)
+    nlp_exprs: list[ca.SX] = field(default_factory=list)
+    check_exprs: list[ca.SX] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n = self.model.n_dof
+        self.q = ca.SX.sym("q", n)
+        self.qd = ca.SX.sym("qd", n)
+        self.qdd = ca.SX.sym("qdd", n)
+        self.share = ca.SX.sym("share")  # the trailing (right) foot's share of the load in double support
+        self.loads: list[FootLoad] = []
+        self.objective: ca.SX = ca.SX(0)
+        self.symmetric = "symmetry" in self.enabled  # rows that repeat others through symmetry stay out
+
+    # -- kinematics -------------------------------------------------------------------
+    @cached_property
+    def poses(self) -> list[ca.SX]:
+        return link_poses(self.model, self.q)
+
+    @cached_property
+    def _points(self) -> dict[str, tuple[str, np.ndarray]]:
+        pts = {fp.name: (fp.link, fp.offset) for fp in self.model.foot_points}
+        pts.update({s.name: (s.link, s.offset) for s in self.model.spheres})
+        return pts
+
+    def point(self, name: str) -> ca.SX:
+        """World position (3, 1) of a foot point or sphere centre."""
+        link, offset = self._points[name]
+        return point_position(self.poses[self.model.index(link)], offset)
+
+    def point_velocity(self, name: str) -> ca.SX:
+        p = self.point(name)
+        return ca.jtimes(p, self.q, self.qd)
+
+    # -- dynamics ---------------------------------------------------------------------
+    @cached_property
+    def free_torques(self) -> ca.SX:
+        """τ with no ground contact (n,): its global entries are what the ground must supply."""
+        return inverse_dynamics(self.model, self.q, self.qd, self.qdd)
+
+    @cached_property
+    def hip(self) -> ca.SX:
+        """The hip point (3, 1): where the three global rotation axes meet."""
+        return self.q[0:3]
+
+    @cached_property
+    def ground_wrench(self) -> tuple[ca.SX, ca.SX]:
+        """(force (3, 1), moment about the hip point (3, 1)) the ground must supply."""
+        tau = self.free_torques
+        axes = [joint_frame(self.model, self.poses, i)[:3, 2] for i in (3, 4, 5)]
+        a, b, c = axes
+        det = ca.dot(a, ca.cross(b, c))
+        moment = (tau[3] * ca.cross(b, c) + tau[4] * ca.cross(c, a) + tau[5] * ca.cross(a, b)) / det
+        return tau[0:3], moment
+
+    def foot_wrench(self, load: FootLoad) -> tuple[ca.SX, ca.SX]:
+        """Force and moment about the hip point that one foot takes (before its share)."""
+        force, moment = self.ground_wrench
+        return force, moment + ca.cross(load.offset, force)
+
+    @cached_property
+    def torques(self) -> ca.SX:
+        """τ (n,) with the ground reactions applied to the loaded feet."""
+        applied = []
+        for load in self.loads:
+            force, moment = self.foot_wrench(load)
+            pose = self.poses[self.model.index(load.link)]
+            local_hip = pose[:3, :3].T @ (self.hip - pose[:3, 3])
+            applied.append(ExternalLoad(load.link, local_hip, load.share * force, load.share * moment))
+        return inverse_dynamics(self.model, self.q, self.qd, self.qdd, applied)
+
+    def cop_offset(self, load: FootLoad) -> tuple[ca.SX, ca.SX]:
+        """(x, y) of a foot's centre of pressure relative to the hip point, times F_z (N·m)."""
+        force, moment = self.foot_wrench(load)
+        rz = load.height - self.hip[2]
+        return rz * force[0] - moment[1], rz * force[1] + moment[0]
+
+    def reaction_function(self) -> ca.Function:
+        """(q, qd, qdd, share) → force (3) and, per loaded foot, [share, moment about the hip point (3)]."""
+        force, _ = self.ground_wrench
+        outs = [force]
+        for load in self.loads:
+            outs.append(ca.vertcat(load.share, self.foot_wrench(load)[1]))
+        return ca.Function(f"reaction_{self.kind}", [self.q, self.qd, self.qdd, self.share], outs)
+
+    # -- rows -------------------------------------------------------------------------
+    def add(self, term: str, label: str, expr: ca.SX, lower: float, upper: float, *, scale: float = 1.0,
+            margin: float = 0.0, check: ca.SX | None = None, unit: str = "", nlp: bool = True) -> None:
+        """A row ``lower + margin ≤ expr ≤ upper − margin`` (NLP form: divided by ``scale``).
+
+        ``check`` is the same quantity in its own units, for the dense check (default expr).
+        """
+        lo = lower + margin if np.isfinite(lower) else -INF
+        hi = upper - margin if np.isfinite(upper) else INF
+        if lo > hi:  # an equality, or a margin wider than the gap: keep the middle
+            lo = hi = 0.5 * (lower + upper)
+        self.rows.append(Row(term, label, lo / scale, hi / scale, lower, upper, unit, nlp and term in self.enabled))
+        self.nlp_exprs.append(expr / scale)
+        self.check_exprs.append(expr if check is None else check)
+
+    def function(self, name: str, objective: bool = True) -> tuple[ca.Function, ca.Function]:
+        """(nlp function: q, qd, qdd, share → rows, objective integrand; check function → rows)."""
+        ins = [self.q, self.qd, self.qdd, self.share]
+        names = ["q", "qd", "qdd", "share"]
+        rows = ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1)
+        nlp = ca.Function(name, ins, [rows, self.objective if objective else ca.SX(0)], names, ["g", "f"])
+        check = ca.Function(name + "_check", ins, [ca.vertcat(*self.check_exprs) if self.check_exprs else ca.SX(0, 1)],
+                            names, ["g"])
+        return nlp, check

@@ -1,0 +1,201 @@
+"""The NLP solvers: IPOPT and CasADi's SQP method through CasADi, SNOPT through Drake.
+
+Every solver gets the same NLP (x, f, g and their bounds) and reports its own status
+word; ``converged`` is True only when that solver says it converged.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from predyn.errors import InputError
+from predyn.task.config import SolverOptions
+
+Progress = Callable[[int, float, float], None]  # iteration, objective, infeasibility
+
+
+@dataclass
+class SolverReport:
+    x: np.ndarray
+    converged: bool
+    status: str  # the solver's own word
+    iterations: int
+    objective: float  # NLP (scaled) objective
+    seconds: float
+
+
+@dataclass
+class Problem:
+    """An NLP in CasADi form with its bounds."""
+
+    nlp: dict
+    x0: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+class _IterationCallback(ca.Callback):
+    """Called by CasADi's NLP solvers after each iteration: reports objective and infeasibility."""
+
+    def __init__(self, nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: Progress) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.lbg, self.ubg, self.report = nx, ng, lbg, ubg, report
+        self.iteration = 0
+        self.construct("progress", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        infeasibility = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
+        self.report(self.iteration, float(arg[ca.nlpsol_out().index("f")]), infeasibility)
+        self.iteration += 1
+        return [0]
+
+
+def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
+    if options.name == "ipopt":
+        opts = {
+            "ipopt.max_iter": options.max_iterations,
+            "ipopt.tol": options.tolerance,
+            "ipopt.constr_viol_tol": 1e-7,
+            "ipopt.hessian_approximation": "limited-memory" if options.hessian != "exact" else "exact",
+            "ipopt.max_wall_time": options.max_time_s,
+            "ipopt.print_level": 0 if quiet_solver else 5,
+            "ipopt.sb": "yes",
+            "print_time": False,
+        }
+        opts.update({f"ipopt.{k}": v for k, v in options.options.items()})
+        return opts
+    opts = {
+        "max_iter": options.max_iterations,
+        "tol_du": options.tolerance,
+        "tol_pr": 1e-7,
+        "hessian_approximation": "limited-memory" if options.hessian != "exact" else "exact",
+        "qpsol": "qrqp",
+        "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+        "print_time": False,
+        "error_on_fail": False,
+    }
+    opts.update(options.options)
+    return opts
+
+
+def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | None = None,
+                 expand: bool = False) -> SolverReport:
+    """IPOPT or sqpmethod on the problem; the status is the solver's return status."""
+    opts = _casadi_options(options)
+    opts["expand"] = expand
+    callback = None
+    if progress is not None:
+        callback = _IterationCallback(problem.x0.size, problem.lbg.size, problem.lbg, problem.ubg, progress)
+        opts["iteration_callback"] = callback
+    try:
+        solver = ca.nlpsol("predyn", options.name, problem.nlp, opts)
+    except RuntimeError as exc:
+        raise InputError("solver.options", "", f"{options.name} rejected an option: {str(exc).splitlines()[-1]}") from None
+    start = time.perf_counter()
+    result = solver(x0=problem.x0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg, ubg=problem.ubg)
+    seconds = time.perf_counter() - start
+    stats = solver.stats()
+    return SolverReport(np.asarray(result["x"]).ravel(), bool(stats.get("success", False)),
+                        str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)),
+                        float(result["f"]), seconds)
+
+
+def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
+    """SNOPT (the seed's solver) through Drake's MathematicalProgram, fed CasADi's exact derivatives."""
+    try:
+        from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions as DrakeOptions
+    except ImportError:
+        raise InputError("solver.name", "", "'snopt' needs Drake: install the optional extra "
+                         "(uv sync --extra snopt, or pip install 'predyn[snopt]')") from None
+    x_sym = problem.nlp["x"]
+    f_fun = ca.Function("f", [x_sym], [problem.nlp["f"], ca.gradient(problem.nlp["f"], x_sym)])
+    g_fun = ca.Function("g", [x_sym], [problem.nlp["g"], ca.jacobian(problem.nlp["g"], x_sym)])
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(problem.x0.size, "x")
+    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff  # noqa: F401
+
+    def _chain(values, jac, x_ad):
+        dx = ExtractGradient(x_ad)
+        out = InitializeAutoDiff(values.reshape(-1, 1), jac @ dx)
+        return out.reshape(-1)
+
+    def cost(x_ad):
+        xv = ExtractValue(x_ad).ravel()
+        f, grad = f_fun(xv)
+        return _chain(np.array([float(f)]), np.asarray(grad).reshape(1, -1), x_ad)[0]
+
+    def constraint(x_ad):
+        xv = ExtractValue(x_ad).ravel()
+        g, jac = g_fun(xv)
+        return _chain(np.asarray(g).ravel(), np.asarray(ca.densify(jac)), x_ad)
+
+    prog.AddCost(cost, vars=x)
+    prog.AddConstraint(constraint, problem.lbg, problem.ubg, vars=x)
+    prog.AddBoundingBoxConstraint(problem.lbx, problem.ubx, x)
+    prog.SetInitialGuess(x, problem.x0)
+    solver = SnoptSolver()
+    if not solver.available():
+        raise InputError("solver.name", "", "this Drake build has no SNOPT")
+    drake_opts = DrakeOptions()
+    drake_opts.SetOption(solver.solver_id(), "Major iterations limit", options.max_iterations)
+    drake_opts.SetOption(solver.solver_id(), "Major optimality tolerance", options.tolerance)
+    drake_opts.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
+    for key, value in options.options.items():
+        drake_opts.SetOption(solver.solver_id(), key, value)
+    start = time.perf_counter()
+    result = solver.Solve(prog, problem.x0, drake_opts)
+    seconds = time.perf_counter() - start
+    details = result.get_solver_details()
+    info = int(details.info)
+    return SolverReport(np.asarray(result.GetSolution(x)), bool(result.is_success()), f"SNOPT info {info}",
+                        -1, float(f_fun(result.GetSolution(x))[0]), seconds)
+
+
+def solve(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
+    if options.name == "snopt":
+        return solve_snopt(problem, options, progress)
+    return solve_casadi(problem, options, progress)
+
+
+def live_line(stream=sys.stderr) -> Progress:
+    """A progress reporter that rewrites one terminal line."""
+
+    def report(iteration: int, objective: float, infeasibility: float) -> None:
+        stream.write(f"\r  iter {iteration:5d}  objective {objective:11.5e}  infeasibility {infeasibility:9.2e}")
+        stream.flush()
+
+    return report

@@ -1,0 +1,82 @@
+"""Feet on the stairs: placement (Fig. 4), stance contact, foot strike (13), soft impact,
+and ground penetration on each step's own level."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from predyn.optim.node import NodeBuilder
+from predyn.optim.plan import (AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, SOLE, STRIKE_TREAD, TRAIL,
+                               TRAIL_TREAD, StepPlan)
+
+
+def contact_sets(kind: str) -> list[tuple[str, int, bool, str]]:
+    """(foot, tread, flat?, term) of every foot held on a tread at a node kind."""
+    if kind == "start":
+        return [(LEAD, LEAD_TREAD, False, "initial_placement"), (TRAIL, TRAIL_TREAD, False, "initial_placement")]
+    if kind == "ds":
+        return [(LEAD, LEAD_TREAD, False, "stance_contact"), (TRAIL, TRAIL_TREAD, False, "stance_contact")]
+    if kind == "ss":
+        return [(LEAD, LEAD_TREAD, True, "stance_contact")]
+    return [(LEAD, LEAD_TREAD, True, "stance_contact"), (TRAIL, STRIKE_TREAD, False, "foot_strike")]
+
+
+def implied_by_symmetry(kind: str, foot: str | None = None) -> bool:
+    """With symmetry on, the posture at T is the mirror of the one at 0: rows of the trailing
+    foot at t = 0 and t = T, and the mirror-closed rows at t = T, would repeat others."""
+    if foot is None:
+        return kind == "strike"
+    return foot == TRAIL and kind in ("start", "strike")
+
+
+def add_contacts(b: NodeBuilder, plan: StepPlan) -> None:
+    """Equalities that hold each foot in contact at its target (m)."""
+    for foot, tread, flat, term in contact_sets(b.kind):
+        target = plan.target(foot, tread)
+        nlp = not (b.symmetric and implied_by_symmetry(b.kind, foot))
+        for point, axes in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ()):
+            name = f"{point}_{foot}"
+            p = b.point(name)
+            for axis in axes:
+                k = AXES[axis]
+                b.add(term, f"{name}.{axis}", p[k] - target[name][k], 0.0, 0.0, unit="m", nlp=nlp)
+
+
+def add_soft_impact(b: NodeBuilder, plan: StepPlan) -> None:
+    """The striking foot arrives at rest: velocities of its contact coordinates are zero (m/s)."""
+    if b.kind != "strike":
+        return
+    for point, axes in FOREFOOT_CONTACT:
+        name = f"{point}_{TRAIL}"
+        v = b.point_velocity(name)
+        for axis in axes:
+            b.add("soft_impact", f"{name}.v{axis}", v[AXES[axis]], 0.0, 0.0, unit="m/s")
+
+
+def _fixed_by_contact(point: str, foot: str, held: set[str]) -> bool:
+    """Points whose height follows from the held ones: the ball centre lies on the held ball
+    line, the toe edges follow the toe tip, and with the ball line held level the heel edges
+    are as high as the heel centre (one row for the heel keeps the constraints independent)."""
+    if f"ball_medial_{foot}" not in held:
+        return False
+    return point in ("ball", "heel_lateral", "heel_medial") or (
+        point in ("toe_lateral", "toe_medial") and f"toe_{foot}" in held)
+
+
+def add_ground_penetration(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
+    """Sole points not held by contact stay above their foot's own step level (m)."""
+    held = {f"{p}_{foot}" for foot, _, flat, _ in contact_sets(b.kind)
+            for p, _ in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ())}
+    levels = {foot: tread for foot, tread, flat, _ in contact_sets(b.kind)}
+    for foot in (LEAD, TRAIL):
+        flat = any(f == foot and fl for f, _, fl, _ in contact_sets(b.kind))
+        if flat:
+            continue  # a flat foot is fully placed by its equalities
+        tread = levels.get(foot, TRAIL_TREAD)  # the swinging foot keeps above the step it left
+        z = plan.stairs.tread_height(tread)
+        for point in SOLE:
+            name = f"{point}_{foot}"
+            if name in held or _fixed_by_contact(point, foot, held):
+                continue
+            b.add("ground_penetration", name, b.point(name)[2] - z, 0.0, np.inf, margin=params["margin"], unit="m",
+                  nlp=not (b.symmetric and implied_by_symmetry(b.kind, foot)))

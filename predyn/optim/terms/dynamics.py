@@ -1,0 +1,76 @@
+"""Dynamic effort, torque limits (seed eq. 10) and the ZMP / ground-reaction terms."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from predyn.optim.node import FootLoad, NodeBuilder
+from predyn.optim.plan import LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD, StepPlan
+
+
+def loaded_feet(kind: str) -> list[tuple[str, int, str]]:
+    """(foot, tread, support region) of each foot the ground pushes at a node kind."""
+    if kind in ("start", "ds"):
+        return [(LEAD, LEAD_TREAD, "forefoot"), (TRAIL, TRAIL_TREAD, "forefoot")]
+    return [(LEAD, LEAD_TREAD, "full")]
+
+
+def foot_shares(plan: StepPlan, kind: str, share) -> list[tuple[str, int, object, object]]:
+    """(foot, tread, share of the ground reaction, CoP offset d_k (3, 1)) of each loaded foot.
+
+    In double support the trailing foot takes ``share`` (float or SX), the leading one
+    the rest; both forces are parallel, and foot k's centre of pressure is its reference
+    point c_k shifted as much as the shared one: d_k = c_k − Σ_j s_j c_j (DESIGN §2).
+    """
+    feet = loaded_feet(kind)
+    if len(feet) == 1:
+        return [(feet[0][0], feet[0][1], 1.0, ca.DM.zeros(3, 1))]
+    c_lead = ca.DM(plan.cop_reference(LEAD, LEAD_TREAD))
+    c_trail = ca.DM(plan.cop_reference(TRAIL, TRAIL_TREAD))
+    return [(LEAD, LEAD_TREAD, 1 - share, share * (c_lead - c_trail)),
+            (TRAIL, TRAIL_TREAD, share, (1 - share) * (c_trail - c_lead))]
+
+
+def attach_ground_loads(b: NodeBuilder, plan: StepPlan) -> None:
+    """Put the ground wrench on the loaded feet, shared as :func:`foot_shares` says."""
+    b.loads = [FootLoad(foot, plan.foot_link(foot), ca.SX(s), ca.SX(d), plan.stairs.tread_height(tread))
+               for foot, tread, s, d in foot_shares(plan, b.kind, b.share)]
+
+
+def torque_scale(plan: StepPlan) -> float:
+    """N·m: one N·m per kg of body mass, the size of a joint moment in gait."""
+    return plan.model.total_mass
+
+
+def add_effort(b: NodeBuilder, plan: StepPlan) -> None:
+    """Objective integrand: Σ over actuated joints of (τ_i / τ_ref)²."""
+    tau = b.torques
+    ref = torque_scale(plan)
+    b.objective = sum((tau[i] / ref) ** 2 for i, d in enumerate(plan.model.dofs) if d.actuated)
+
+
+def add_torque_limits(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
+    tau = b.torques
+    for i, d in enumerate(plan.model.dofs):
+        if not d.actuated:
+            continue
+        scale = max(abs(d.torque_lower), abs(d.torque_upper), 1.0)
+        b.add("torque_limits", d.name, tau[i], d.torque_lower, d.torque_upper, scale=scale,
+              margin=params["margin"] * scale, unit="N·m")
+
+
+def add_zmp(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
+    """Normal force pushes (≥ a share of the weight); each foot's CoP inside its support region."""
+    force, _ = b.ground_wrench
+    w = plan.weight
+    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], np.inf, unit="× body weight")
+    feet = loaded_feet(b.kind)
+    for load, (foot, tread, region) in zip(b.loads, feet):
+        fz = force[2]
+        cx, cy = b.cop_offset(load)
+        for edge in plan.support_edges(foot, tread, region):
+            n = edge.normal
+            lever = n[0] * ((b.hip[0] - edge.point[0]) * fz + cx) + n[1] * ((b.hip[1] - edge.point[1]) * fz + cy)
+            distance = lever / fz
+            b.add("zmp", edge.name, (lever - params["margin"] * fz) / w, 0.0, np.inf, check=distance, unit="m")

@@ -1,0 +1,195 @@
+"""From a task to an NLP: B-spline control points → node profiles → term rows.
+
+The decision vector is ``x = vec(P)``, P of shape (n_ctrl, n_dof) stored column by
+column (all control points of DOF 0, then DOF 1, …). At the N nodes t_k the profiles
+are ``Q = B0 P``, ``Q̇ = B1 P``, ``Q̈ = B2 P`` (B-spline basis matrices). Each node kind
+(start, ds, ss, strike) has one SX function of (q, q̇, q̈, share), mapped over its
+nodes; the rows of all nodes, then the linear rows (symmetry, arm–leg coupling), make
+up g. Derivatives are exact: CasADi differentiates each node function and chains
+through the linear B-spline maps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from predyn.model.schema import Model
+from predyn.optim import terms
+from predyn.optim.bspline import basis
+from predyn.optim.node import NodeBuilder, Row
+from predyn.optim.plan import StepPlan
+from predyn.optim.terms.linear import control_point_bounds, coupling_rows, mirror_matrix, step_advance
+from predyn.task.config import StairTask
+
+KINDS = ("start", "ds", "ss", "strike")
+DYNAMIC_TERMS = frozenset({"torque_limits", "zmp"})
+UPPER_BODY = ("spine", "arm_r", "arm_l", "head")
+
+
+@dataclass(frozen=True)
+class RowInfo:
+    """What one NLP row is: its term, label and time (None for rows on control points)."""
+
+    term: str
+    label: str
+    time: float | None
+
+
+@dataclass
+class Transcription:
+    model: Model
+    task: StairTask
+    dynamic: bool = True  # False: the kinematic first-guess problem (smoothness, kinematic terms)
+    builders: dict[str, NodeBuilder] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.plan = StepPlan(self.model, self.task)
+        enabled = set(self.task.terms)
+        self.enabled = enabled if self.dynamic else enabled - DYNAMIC_TERMS
+        self.builders = {k: self._builder(k) for k in KINDS if k in self.kinds}
+
+    # -- layout ------------------------------------------------------------------------
+    @property
+    def n_ctrl(self) -> int:
+        return self.task.discretization.control_points
+
+    @property
+    def n_x(self) -> int:
+        return self.n_ctrl * self.model.n_dof
+
+    @cached_property
+    def times(self) -> np.ndarray:
+        return np.linspace(0.0, self.plan.step_time, self.task.discretization.nodes)
+
+    def kind_at(self, t: float, first: bool = False) -> str:
+        return "start" if first else self.plan.kind(t)
+
+    @cached_property
+    def kinds(self) -> list[str]:
+        return [self.kind_at(t, k == 0) for k, t in enumerate(self.times)]
+
+    def control_points(self, x: np.ndarray) -> np.ndarray:
+        """(n_ctrl, n_dof) from the decision vector."""
+        return np.asarray(x, dtype=float).reshape(self.model.n_dof, self.n_ctrl).T
+
+    def decision_vector(self, p: np.ndarray) -> np.ndarray:
+        return np.asarray(p, dtype=float).T.reshape(-1)
+
+    def profiles(self, x: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q̇, q̈ at ``times``, each (len(times), n_dof)."""
+        p = self.control_points(x)
+        t_end = self.plan.step_time
+        return tuple(basis(times, self.n_ctrl, t_end, d) @ p for d in range(3))
+
+    # -- node functions ----------------------------------------------------------------
+    def _builder(self, kind: str) -> NodeBuilder:
+        """Rows of every term (the disabled ones are checked, not optimized)."""
+        b = NodeBuilder(self.model, kind, enabled=frozenset(self.enabled))
+        plan, params = self.plan, self.task.all_terms
+        if self.dynamic:
+            terms.attach_ground_loads(b, plan)
+            terms.add_effort(b, plan)
+            terms.add_torque_limits(b, plan, params["torque_limits"])
+            terms.add_zmp(b, plan, params["zmp"])
+        else:
+            b.objective = self._smoothness(b)
+        terms.add_contacts(b, plan)
+        terms.add_soft_impact(b, plan)
+        terms.add_ground_penetration(b, plan, params["ground_penetration"])
+        terms.add_stair_avoidance(b, plan, params["stair_avoidance"])
+        terms.add_self_avoidance(b, plan, params["self_avoidance"])
+        return b
+
+    def _smoothness(self, b: NodeBuilder) -> ca.SX:
+        """First-guess objective: small accelerations, upper body near upright."""
+        t2 = self.plan.step_time ** 2
+        acc = ca.sumsqr(b.qdd * t2)
+        posture = sum(b.q[i] ** 2 for i, d in enumerate(self.model.dofs) if d.branch in UPPER_BODY)
+        return acc + 10.0 * posture
+
+    @cached_property
+    def functions(self) -> dict[str, tuple[ca.Function, ca.Function]]:
+        return {k: b.function(f"node_{k}") for k, b in self.builders.items()}
+
+    @cached_property
+    def reaction_functions(self) -> dict[str, ca.Function]:
+        """Per node kind: the ground reaction function of :meth:`NodeBuilder.reaction_function`."""
+        return {k: b.reaction_function() for k, b in self.builders.items()}
+
+    def nodes_of(self, kind: str) -> list[int]:
+        return [k for k, kk in enumerate(self.kinds) if kk == kind]
+
+    @cached_property
+    def quadrature(self) -> np.ndarray:
+        """Trapezoid weights of the nodes, normalized by the step time (they sum to 1)."""
+        w = np.full(len(self.times), self.times[1] - self.times[0])
+        w[0] = w[-1] = 0.5 * w[0]
+        return w / self.plan.step_time
+
+    # -- the NLP -----------------------------------------------------------------------
+    def nlp(self) -> tuple[dict, np.ndarray, np.ndarray, list[RowInfo]]:
+        """({x, f, g} in MX, lbg, ubg, what each row of g is)."""
+        n = self.model.n_dof
+        x = ca.MX.sym("x", self.n_x)
+        p = ca.reshape(x, self.n_ctrl, n)
+        t_end = self.plan.step_time
+        mats = [ca.sparsify(ca.DM(basis(self.times, self.n_ctrl, t_end, d))) for d in range(3)]
+        q, qd, qdd = [(m @ p).T for m in mats]
+        shares = ca.DM([self.plan.trailing_share(t) for t in self.times]).T
+        g, lbg, ubg, info = [], [], [], []
+        f = 0
+        for kind, (fn, _) in self.functions.items():
+            idx = self.nodes_of(kind)
+            rows = self.builders[kind].rows
+            keep = [r for r, row in enumerate(rows) if row.nlp]
+            mapped = fn.map(len(idx), "thread", 2) if len(idx) > 1 else fn
+            gk, fk = mapped(q[:, idx], qd[:, idx], qdd[:, idx], shares[:, idx])
+            f = f + ca.mtimes(fk, ca.DM(self.quadrature[idx]))
+            if keep:
+                g.append(ca.vec(gk[keep, :]))
+                for k in idx:
+                    for r in keep:
+                        lbg.append(rows[r].lower)
+                        ubg.append(rows[r].upper)
+                        info.append(RowInfo(rows[r].term, rows[r].label, float(self.times[k])))
+        for label, expr, lo, hi in self._linear_rows(p):
+            g.append(expr)
+            lbg += [lo] * expr.numel()
+            ubg += [hi] * expr.numel()
+            info += [RowInfo(label.split(":")[0], f"{label}[{i}]", None) for i in range(expr.numel())]
+        return {"x": x, "f": f, "g": ca.vertcat(*g)}, np.array(lbg), np.array(ubg), info
+
+    def _linear_rows(self, p: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
+        out = []
+        t_end = self.plan.step_time
+        if "symmetry" in self.enabled:
+            s = ca.sparsify(ca.DM(mirror_matrix(self.model)))
+            a = ca.DM(step_advance(self.model, self.task.stairs.step_length, self.task.stairs.step_height))
+            b1 = ca.sparsify(ca.DM(basis([0.0, t_end], self.n_ctrl, t_end, 1)))
+            pos = p[self.n_ctrl - 1, :].T - s @ p[0, :].T - a
+            vel = (b1[1, :] @ p).T - s @ (b1[0, :] @ p).T
+            out += [("symmetry:position", pos, 0.0, 0.0), ("symmetry:velocity", vel * t_end, 0.0, 0.0)]
+        if "arm_leg_coupling" in self.enabled:
+            gain = self.task.terms["arm_leg_coupling"]["gain"]
+            # with symmetry, coupling on the first two control points implies it on the last two
+            last = self.n_ctrl - 2 if "symmetry" in self.enabled else self.n_ctrl
+            for label, c in coupling_rows(self.model, gain):
+                out.append((f"arm_leg_coupling:{label}", p[:last, :] @ ca.sparsify(ca.DM(c)), 0.0, 0.0))
+        return out
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """lbx, ubx: joint-angle limits on the control points (when the term is on)."""
+        lo, hi = control_point_bounds(self.model, self.n_ctrl)
+        if "joint_limits" not in self.enabled:
+            lo = np.where(np.arange(self.model.n_dof) < 6, lo, -np.inf)
+            hi = np.where(np.arange(self.model.n_dof) < 6, hi, np.inf)
+        return self.decision_vector(lo), self.decision_vector(hi)
+
+    def objective_scale(self) -> float:
+        """Multiply the NLP objective by this to get ∫ Σ τ² dt in N²·m²·s."""
+        ref = terms.dynamics.torque_scale(self.plan)
+        return ref * ref * self.plan.step_time

@@ -1,0 +1,163 @@
+"""The stair-climbing task file (TOML): read, check, and keep as typed values.
+
+Every key is checked: an unknown key, a missing required value or a value outside
+what a person can climb is an :class:`~predyn.errors.InputError` naming the key and
+what is allowed. Units: m, s, kg, N; shares are fractions of the step time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from predyn.errors import InputError
+from predyn.tomlcheck import Table, load_toml
+
+SOLVERS = ("ipopt", "sqpmethod", "snopt")
+HESSIANS = ("limited-memory", "exact", "gauss-newton")
+RISER = (0.05, 0.30)  # m, what a person can climb step by step
+TREAD = (0.15, 0.50)
+
+# term name → its parameters and their defaults (units in the README's term table)
+TERM_DEFAULTS: dict[str, dict[str, Any]] = {
+    "joint_limits": {},
+    "torque_limits": {"margin": 0.01},  # share of each limit kept free on the nodes
+    "zmp": {"margin": 0.005, "min_normal_force": 0.05},  # m inside the region; share of body weight
+    "soft_impact": {},
+    "arm_leg_coupling": {"gain": 0.3},
+    "symmetry": {},
+    "self_avoidance": {"margin": 0.005},  # m
+    "ground_penetration": {"margin": 0.0},  # m
+    "stair_avoidance": {"clearance": 0.01, "margin": 0.002},  # m above the nosing; m kept on the nodes
+    "stance_contact": {},
+    "initial_placement": {},
+    "foot_strike": {},
+}
+
+
+@dataclass(frozen=True)
+class Stairs:
+    step_length: float  # m, tread depth
+    step_height: float  # m, riser
+    steps: int  # number of treads
+
+
+@dataclass(frozen=True)
+class Motion:
+    step_time: float  # s
+    double_support: float  # share of the step time with both feet loaded
+    toe_setback: float  # m from the toe tip to the next riser
+    step_width: float | None  # m between the feet's midlines; None: the model's hip width
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    name: str
+    max_iterations: int
+    tolerance: float
+    hessian: str
+    max_time_s: float
+    options: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Discretization:
+    control_points: int
+    nodes: int
+    check_factor: int  # the dense check grid has check_factor × more intervals than the nodes
+
+
+@dataclass(frozen=True)
+class StairTask:
+    source: str
+    model_file: str | None
+    stairs: Stairs
+    motion: Motion
+    solver: SolverOptions
+    discretization: Discretization
+    terms: dict[str, dict[str, Any]]  # enabled terms only, with their parameters
+    all_terms: dict[str, dict[str, Any]]  # every term's parameters, enabled or not
+    raw: dict[str, Any] = field(repr=False)
+
+    def term(self, name: str) -> dict[str, Any] | None:
+        """Parameters of an enabled term, or None when it is switched off."""
+        return self.terms.get(name)
+
+
+def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
+    """(enabled terms, all terms) with their parameters."""
+    out: dict[str, dict[str, Any]] = {}
+    every: dict[str, dict[str, Any]] = {}
+    for name in table.data:
+        if name not in TERM_DEFAULTS:
+            allowed = ", ".join(TERM_DEFAULTS)
+            raise table.fail(f"unknown term {name!r} (terms: {allowed})", name)
+    for name, defaults in TERM_DEFAULTS.items():
+        t = table.table(name, {})
+        enabled = t.boolean("enabled", True)
+        params = {k: t.number(k, v, low=0.0) for k, v in defaults.items()}
+        t.done()
+        every[name] = params
+        if enabled:
+            out[name] = params
+    return out, every
+
+
+def read_task(path: str | Path) -> StairTask:
+    """Load and check a task file; raises InputError on the first problem."""
+    source = str(path)
+    data = load_toml(Path(path))
+    root = Table(data, source, "")
+    model = root.table("model", {})
+    model_file = model.string("file", "") or None
+    model.done()
+    if model_file is not None and not Path(model_file).is_absolute():
+        model_file = str((Path(path).parent / model_file).resolve())
+
+    st = root.table("stairs")
+    stairs = Stairs(
+        step_length=st.number("step_length", low=TREAD[0], high=TREAD[1]),
+        step_height=st.number("step_height", low=RISER[0], high=RISER[1]),
+        steps=st.integer("steps", 4, low=4, high=100),
+    )
+    st.done()
+
+    mo = root.table("motion")
+    motion = Motion(
+        step_time=mo.number("step_time", positive=True, high=5.0),
+        double_support=mo.number("double_support", 0.15, low=0.02, high=0.6),
+        toe_setback=mo.number("toe_setback", 0.03, low=0.0, high=0.2),
+        step_width=mo.number("step_width", positive=True, high=0.6) if mo.has("step_width") else None,
+    )
+    mo.raw("step_width", None)
+    mo.done()
+
+    so = root.table("solver", {})
+    options = so.raw("options", {})
+    if not isinstance(options, dict):
+        raise so.fail("expected a table of solver options", "options")
+    solver = SolverOptions(
+        name=so.string("name", "ipopt", choices=SOLVERS),
+        max_iterations=so.integer("max_iterations", 3000, low=1),
+        tolerance=so.number("tolerance", 1e-6, positive=True),
+        hessian=so.string("hessian", "limited-memory", choices=HESSIANS),
+        max_time_s=so.number("max_time_s", 1800.0, positive=True),
+        options=dict(options),
+    )
+    so.done()
+
+    di = root.table("discretization", {})
+    disc = Discretization(
+        control_points=di.integer("control_points", 10, low=5, high=60),
+        nodes=di.integer("nodes", 31, low=6, high=400),
+        check_factor=di.integer("check_factor", 4, low=4, high=50),
+    )
+    di.done()
+
+    terms, all_terms = _terms(root.table("terms", {}))
+    loads = root.raw("loads", [])
+    if loads:
+        raise InputError(source, "loads", "carried loads are not supported by this version; remove the key")
+    root.done()
+    return StairTask(source, model_file, stairs, motion, solver, disc, terms, all_terms, data)
