@@ -26,7 +26,7 @@ from predyn.inverse import write_torques
 from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
-from predyn.optim.guess import rough_posture
+from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.solvers import Problem, SolverReport, live_line, solve, solve_casadi
 from predyn.optim.transcription import Transcription
 from predyn.stride import stride
@@ -66,9 +66,17 @@ def _problem(tr: Transcription, x0: np.ndarray) -> Problem:
 
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     """IPOPT with an exact Hessian on the cheap kinematic problem (see :mod:`predyn.optim.guess`)."""
-    tr = Transcription(model, task, dynamic=False)
-    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, {})
-    return solve_casadi(_problem(tr, tr.decision_vector(rough_posture(tr))), options, expand=True)
+    rough = rough_posture(Transcription(model, task, dynamic=False))
+    tr = Transcription(model, task, dynamic=False, reference=rough)
+    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, "off", {})
+    problem = _problem(tr, tr.decision_vector(rough))
+    pulled = solve_casadi(Problem(penalty_problem(problem.nlp, problem.lbg, problem.ubg), problem.x0,
+                                  problem.lbx, problem.ubx, np.zeros(0), np.zeros(0)), options, expand=True)
+    problem.x0 = pulled.x
+    report = solve_casadi(problem, options, expand=True)
+    report.seconds += pulled.seconds
+    report.iterations += pulled.iterations
+    return report
 
 
 def run_study(task: StairTask, quiet: bool = True) -> StudyResult:

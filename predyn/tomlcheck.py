@@ -112,4 +112,4 @@ class Table:
         unknown = sorted(set(self.data) - self._used)
         if unknown:
             allowed = ", ".join(sorted(self._used))
-            raise self.fail(f"unknown key {unknown[0]!r} (allowed here: {allowed})")
+            raise self.fail(f"unknown key {unknown[0]!r} (allowed here: {allowed})", unknown[0])

@@ -163,18 +163,21 @@ def cache_dir() -> Path:
     return Path(os.environ.get("PREDYN_CACHE_DIR") or Path.home() / ".cache" / "predyn")
 
 
-def compile_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O2",)) -> ca.Function:
+def compile_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O2",), jacobian: bool = False) -> ca.Function:
     """``fn`` as C compiled by gcc into a shared library, loaded with ``ca.external``.
 
     The library is cached in :func:`cache_dir` under a name keyed by the SHA-256 of the
     generated C source and ``flags``; a later call (any process) with the same function
     and flags loads it without compiling. The file is written atomically (compiled to a
-    temporary name in the same directory, then ``os.replace``). If gcc is missing or
-    fails, warns once and returns ``fn`` itself, uncompiled.
+    temporary name in the same directory, then ``os.replace``). With ``jacobian`` the
+    library also holds ``fn``'s Jacobian, which CasADi then uses for its derivatives.
+    If gcc is missing or fails, warns once and returns ``fn`` itself, uncompiled.
     """
     name = fn.name()
     gen = ca.CodeGenerator(f"{name}.c")
     gen.add(fn)
+    if jacobian:  # ca.external finds "jac_<name>" in the library and uses it for derivatives
+        gen.add(fn.jacobian())
     source = gen.dump()
     key = hashlib.sha256("\0".join([source, *flags]).encode()).hexdigest()[:24]
     library = cache_dir() / f"{name}_{key}.so"

@@ -17,6 +17,7 @@ import numpy as np
 from predyn.errors import InputError
 from predyn.task.config import SolverOptions
 
+CONVERGED = ("Solve_Succeeded",)  # IPOPT's and sqpmethod's word for converged (not "acceptable")
 Progress = Callable[[int, float, float], None]  # iteration, objective, infeasibility
 
 
@@ -129,8 +130,9 @@ def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | 
     result = solver(x0=problem.x0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg, ubg=problem.ubg)
     seconds = time.perf_counter() - start
     stats = solver.stats()
-    return SolverReport(np.asarray(result["x"]).ravel(), bool(stats.get("success", False)),
-                        str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)),
+    status = str(stats.get("return_status", "unknown"))
+    converged = bool(stats.get("success", False)) and status in CONVERGED
+    return SolverReport(np.asarray(result["x"]).ravel(), converged, status, int(stats.get("iter_count", 0)),
                         float(result["f"]), seconds)
 
 

@@ -17,6 +17,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from predyn.dynamics.compiled import compile_function
 from predyn.model.schema import Model
 from predyn.optim import terms
 from predyn.optim.bspline import basis
@@ -28,6 +29,8 @@ from predyn.task.config import StairTask
 KINDS = ("start", "ds", "ss", "strike")
 DYNAMIC_TERMS = frozenset({"torque_limits", "zmp"})
 UPPER_BODY = ("spine", "arm_r", "arm_l", "head")
+POSTURE_WEIGHT = 1000.0  # first-guess problem: weight of staying near the rough posture
+COMPILE_FLAGS = {"off": None, "fast": ("-O0",), "optimized": ("-O1",)}  # gcc time vs run time
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,7 @@ class Transcription:
     model: Model
     task: StairTask
     dynamic: bool = True  # False: the kinematic first-guess problem (smoothness, kinematic terms)
+    reference: np.ndarray | None = None  # (n_ctrl, n_dof) posture the first-guess problem stays near
     builders: dict[str, NodeBuilder] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -63,7 +67,11 @@ class Transcription:
 
     @cached_property
     def times(self) -> np.ndarray:
-        return np.linspace(0.0, self.plan.step_time, self.task.discretization.nodes)
+        """Node times: uniform over the step, plus the end of double support (the lift-off)."""
+        uniform = np.linspace(0.0, self.plan.step_time, self.task.discretization.nodes)
+        if np.min(np.abs(uniform - self.plan.t_ds)) < 1e-9:
+            return uniform
+        return np.sort(np.append(uniform, self.plan.t_ds))
 
     def kind_at(self, t: float, first: bool = False) -> str:
         return "start" if first else self.plan.kind(t)
@@ -113,12 +121,27 @@ class Transcription:
 
     @cached_property
     def functions(self) -> dict[str, tuple[ca.Function, ca.Function]]:
-        return {k: b.function(f"node_{k}") for k, b in self.builders.items()}
+        """Per node kind: (NLP function, check function); compiled to C when the task asks."""
+        out = {k: b.function(f"node_{k}") for k, b in self.builders.items()}
+        flags = COMPILE_FLAGS.get(self.task.solver.compile)
+        if flags is None or not self.dynamic:
+            return out
+        return {k: (compile_function(nlp, flags=flags, jacobian=True), check) for k, (nlp, check) in out.items()}
 
     @cached_property
     def reaction_functions(self) -> dict[str, ca.Function]:
         """Per node kind: the ground reaction function of :meth:`NodeBuilder.reaction_function`."""
         return {k: b.reaction_function() for k, b in self.builders.items()}
+
+    @cached_property
+    def contact_nodes(self) -> set[int]:
+        """Nodes where the feet in contact are held: the nodes nearest the B-spline knots, the
+        lift-off and the last node. A cubic B-spline gains one control point per knot span;
+        holding a foot at more nodes than that asks for more equalities than unknowns."""
+        knots = np.linspace(0.0, self.plan.step_time, self.n_ctrl - 2)
+        near = {int(np.argmin(np.abs(self.times - t))) for t in knots}
+        lift_off = int(np.argmin(np.abs(self.times - self.plan.t_ds)))
+        return near | {lift_off, len(self.times) - 1}
 
     def nodes_of(self, kind: str) -> list[int]:
         return [k for k, kk in enumerate(self.kinds) if kk == kind]
@@ -126,8 +149,10 @@ class Transcription:
     @cached_property
     def quadrature(self) -> np.ndarray:
         """Trapezoid weights of the nodes, normalized by the step time (they sum to 1)."""
-        w = np.full(len(self.times), self.times[1] - self.times[0])
-        w[0] = w[-1] = 0.5 * w[0]
+        gaps = np.diff(self.times)
+        w = np.zeros(len(self.times))
+        w[:-1] += 0.5 * gaps
+        w[1:] += 0.5 * gaps
         return w / self.plan.step_time
 
     # -- the NLP -----------------------------------------------------------------------
@@ -145,23 +170,32 @@ class Transcription:
         for kind, (fn, _) in self.functions.items():
             idx = self.nodes_of(kind)
             rows = self.builders[kind].rows
-            keep = [r for r, row in enumerate(rows) if row.nlp]
             mapped = fn.map(len(idx), "thread", 2) if len(idx) > 1 else fn
             gk, fk = mapped(q[:, idx], qd[:, idx], qdd[:, idx], shares[:, idx])
             f = f + ca.mtimes(fk, ca.DM(self.quadrature[idx]))
-            if keep:
-                g.append(ca.vec(gk[keep, :]))
-                for k in idx:
-                    for r in keep:
-                        lbg.append(rows[r].lower)
-                        ubg.append(rows[r].upper)
-                        info.append(RowInfo(rows[r].term, rows[r].label, float(self.times[k])))
+            picks = [(col * len(rows) + r, k, rows[r]) for col, k in enumerate(idx) for r in range(len(rows))
+                     if rows[r].nlp and (rows[r].term != "stance_contact" or k in self.contact_nodes)]
+            if picks:
+                g.append(ca.vec(gk)[[i for i, _, _ in picks]])
+                for _, k, row in picks:
+                    lbg.append(row.lower)
+                    ubg.append(row.upper)
+                    info.append(RowInfo(row.term, row.label, float(self.times[k])))
+        if not self.dynamic and self.reference is not None:
+            f = f + self._posture_cost(q, mats[0])
         for label, expr, lo, hi in self._linear_rows(p):
             g.append(expr)
             lbg += [lo] * expr.numel()
             ubg += [hi] * expr.numel()
             info += [RowInfo(label.split(":")[0], f"{label}[{i}]", None) for i in range(expr.numel())]
         return {"x": x, "f": f, "g": ca.vertcat(*g)}, np.array(lbg), np.array(ubg), info
+
+    def _posture_cost(self, q: ca.MX, b0: ca.DM) -> ca.MX:
+        """Σ_k w_k ‖q_k − q_ref,k‖² over the DOFs other than the hip point's advance (rad², m²)."""
+        ref = np.asarray(b0 @ ca.DM(self.reference)).T  # (n_dof, N)
+        free = [i for i, d in enumerate(self.model.dofs) if d.name not in ("pelvis_tx", "pelvis_tz")]
+        diff = q[free, :] - ca.DM(ref[free, :])
+        return POSTURE_WEIGHT * ca.sum1(diff**2) @ ca.DM(self.quadrature)
 
     def _linear_rows(self, p: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
         out = []

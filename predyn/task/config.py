@@ -15,7 +15,8 @@ from predyn.errors import InputError
 from predyn.tomlcheck import Table, load_toml
 
 SOLVERS = ("ipopt", "sqpmethod", "snopt")
-HESSIANS = ("limited-memory", "exact", "gauss-newton")
+HESSIANS = ("limited-memory", "exact")
+COMPILE_MODES = ("off", "fast", "optimized")
 RISER = (0.05, 0.30)  # m, what a person can climb step by step
 TREAD = (0.15, 0.50)
 
@@ -58,6 +59,7 @@ class SolverOptions:
     tolerance: float
     hessian: str
     max_time_s: float
+    compile: str  # "off" | "fast" | "optimized": node functions and derivatives as C (cached)
     options: dict[str, Any]
 
 
@@ -143,6 +145,7 @@ def read_task(path: str | Path) -> StairTask:
         tolerance=so.number("tolerance", 1e-6, positive=True),
         hessian=so.string("hessian", "limited-memory", choices=HESSIANS),
         max_time_s=so.number("max_time_s", 1800.0, positive=True),
+        compile=so.string("compile", "off", choices=COMPILE_MODES),
         options=dict(options),
     )
     so.done()

@@ -32,10 +32,29 @@ def add_self_avoidance(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
               nlp=not (b.symmetric and implied_by_symmetry(b.kind)))
 
 
+PROFILE_WIDTH = 0.004  # m: how sharp the smoothed stair profile rises at a riser
+
+
+def smooth_stair_height(x: ca.SX, plan: StepPlan) -> ca.SX:
+    """The stairs below the swing, treads 0 to 2, with each riser a steep logistic step that
+    starts 3 widths in front of the riser (so the profile lies above the true one there)."""
+    h = plan.stairs.step_height
+    height = plan.stairs.tread_height(0)
+    for edge in (1, 2):
+        u = (x - plan.stairs.nosing_x[edge] + 3 * PROFILE_WIDTH) / PROFILE_WIDTH
+        height = height + h / (1 + ca.exp(-u))
+    return height
+
+
 def add_stair_avoidance(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
-    """The swinging foot's sole points stay outside the cylinders below edges 1 and 2 (m)."""
+    """The swinging foot clears the stairs (m): its sole points stay outside the cylinders
+    below edges 1 and 2 (seed eq. 12) and above the (smoothed) treads they pass over."""
     if b.kind != "ss":
         return
+    for point in SOLE:
+        p = b.point(f"{point}_{TRAIL}")
+        b.add("stair_avoidance", f"{point}_{TRAIL}|treads", p[2] - smooth_stair_height(p[0], plan), 0.0, np.inf,
+              margin=params["margin"], unit="m")
     for k, cyl in enumerate(plan.cylinders()):
         for point in SOLE:
             p = b.point(f"{point}_{TRAIL}")

@@ -1,0 +1,101 @@
+"""The shipped examples, solved at a reduced size: the run directory and its honesty.
+
+Every example config runs here with fewer nodes, control points and iterations, so the
+README never goes stale; the assertions hold whether or not the short solve converged.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pinref import PinTwin
+from predyn.cli import main
+from predyn.dynamics.lagrange import ExternalLoad
+from predyn.model.io import load_model
+from predyn.tables import read_contacts, read_dof_table
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+REDUCED = {"control_points": 8, "nodes": 11, "max_iterations": 40, "tolerance": 1e-4}
+
+
+def reduced(text: str) -> str:
+    for key, value in REDUCED.items():
+        text = re.sub(rf"^{key} = .*$", f"{key} = {value}", text, flags=re.M)
+    return text
+
+
+@pytest.fixture(scope="module", params=sorted(p.name for p in EXAMPLES.glob("*.toml")))
+def run(request, tmp_path_factory):
+    base = tmp_path_factory.mktemp(request.param.replace(".toml", ""))
+    config = base / request.param
+    config.write_text(reduced((EXAMPLES / request.param).read_text()))
+    out = base / "run"
+    code = main(["solve", str(config), "--out", str(out), "--quiet"])
+    return code, out, request.param
+
+
+def test_run_directory_is_complete_and_honest(run):
+    code, out, _ = run
+    files = {p.name for p in out.iterdir()}
+    assert {"summary.json", "motion.csv", "velocities.csv", "accelerations.csv", "torques.csv",
+            "contacts.csv", "model.urdf"} <= files
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] in ("optimal", "failed")
+    assert (summary["status"] == "optimal") == summary["solver_status"].startswith("Solve_Succeeded")
+    success = summary["status"] == "optimal" and summary["check_ok"]
+    assert code == (0 if success else 1)
+    assert ("FAILED" in files) == (not success)
+    assert summary["n_dof"] == 55 and summary["iterations"] >= 1
+    assert set(summary["max_violation"]) >= {"torque_limits", "zmp", "stair_avoidance", "symmetry",
+                                               "self_avoidance", "joint_limits", "soft_impact"}
+    if "FAILED" in files:
+        failed = [n for n, c in summary["max_violation"].items() if c["enabled"] and not c["ok"]]
+        text = (out / "FAILED").read_text()
+        assert all(name in text for name in failed)
+    assert not list(out.parent.glob(".run.partial-*"))
+
+
+def test_stride_files_follow_the_contract(run):
+    _, out, _ = run
+    summary = json.loads((out / "summary.json").read_text())
+    names = [d["name"] for d in summary["dofs"]]
+    t, q = read_dof_table(out / "motion.csv", names)
+    header = (out / "motion.csv").read_text().splitlines()[0].split(",")
+    assert header == ["time", *names]
+    step = summary["step_time"]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(2 * step)
+    assert np.max(np.diff(t)) <= 0.01 + 1e-12  # ≥ 100 Hz
+    k = int(np.argmin(np.abs(t - step)))  # the mirrored step starts where the first ends
+    i_tx = names.index("pelvis_tx")
+    assert q[-1, i_tx] - q[0, i_tx] == pytest.approx(2 * summary["stairs"]["step_length"])
+    assert q[k, i_tx] - q[0, i_tx] == pytest.approx(summary["stairs"]["step_length"])
+
+
+def test_torques_are_recomputed_by_an_independent_engine(run):
+    """Only the files and Pinocchio: the torques and the ground balancing the body."""
+    _, out, _ = run
+    model = load_model()
+    twin = PinTwin(model)
+    names = model.dof_names
+    t, q = read_dof_table(out / "motion.csv", names)
+    _, qd = read_dof_table(out / "velocities.csv", names)
+    _, qdd = read_dof_table(out / "accelerations.csv", names)
+    _, tau = read_dof_table(out / "torques.csv", names)
+    contacts = read_contacts(out / "contacts.csv")
+    from predyn.dynamics.kinematics import link_poses
+
+    for k in range(0, len(t), 17):
+        loads = []
+        for row in (c for c in contacts if abs(c["time"] - t[k]) < 1e-9):
+            pose = link_poses(model, q[k])[model.index(row["link"])]
+            world = np.array([row["px"], row["py"], row["pz"]])
+            loads.append(ExternalLoad(row["link"], pose[:3, :3].T @ (world - pose[:3, 3]),
+                                      np.array([row["fx"], row["fy"], row["fz"]]), np.array([0, 0, row["mz"]])))
+        ref = twin.rnea(q[k], qd[k], qdd[k], loads)
+        assert np.max(np.abs(ref - tau[k])) <= 1e-6 * max(1.0, np.max(np.abs(ref)))
+        assert np.max(np.abs(ref[:6])) <= 1e-6 * model.total_mass * 9.81  # the ground balances the body

@@ -1,0 +1,61 @@
+"""The task file: every bad input is one clear message, exit code 2, no run directory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from predyn.cli import main
+from predyn.task.config import read_task
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_seed_example_reads_with_the_seed_values():
+    task = read_task(EXAMPLES / "stair_climb.toml")
+    assert (task.stairs.step_length, task.stairs.step_height, task.motion.step_time) == (0.254, 0.165, 0.5)
+    assert task.solver.name == "ipopt"
+    assert set(task.terms) == set(task.all_terms)  # every term on
+
+
+def test_no_stair_avoidance_example_switches_only_that_term_off():
+    task = read_task(EXAMPLES / "no_stair_avoidance.toml")
+    assert "stair_avoidance" not in task.terms
+    assert len(task.terms) == len(task.all_terms) - 1
+
+
+BAD = [
+    ("[stairs]\n", "[stairs]\ncolour = 1\n", "stairs.colour", "unknown key 'colour'"),
+    ("step_height = 0.165", "step_height = 0.35", "stairs.step_height", "outside the allowed range [0.05, 0.3]"),
+    ("step_length = 0.254", "step_length = 0.10", "stairs.step_length", "outside the allowed range [0.15, 0.5]"),
+    ("step_time = 0.5", "step_time = 0.0", "motion.step_time", "must be positive"),
+    ("step_time = 0.5", "step_time = -1", "motion.step_time", "must be positive"),
+    ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
+    ("step_length = 0.254       # m, tread\n", "", "stairs.step_length", "required key is missing"),
+    ("[discretization]", "[terms.teleport]\nenabled = false\n\n[discretization]", "terms", "unknown term 'teleport'"),
+]
+
+
+@pytest.mark.parametrize("old,new,key,words", BAD)
+def test_bad_task_file(tmp_path, capsys, old, new, key, words):
+    text = (EXAMPLES / "stair_climb.toml").read_text()
+    assert old in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    out = tmp_path / "run"
+    code = main(["solve", str(bad), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert str(bad) in err and key in err and words in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not out.exists() and not list(tmp_path.glob(".run*"))
+
+
+def test_out_dir_that_is_not_a_run_is_refused(tmp_path, capsys):
+    out = tmp_path / "precious"
+    out.mkdir()
+    (out / "thesis.tex").write_text("keep me")
+    code = main(["solve", str(EXAMPLES / "stair_climb.toml"), "--out", str(out), "--quiet"])
+    assert code == 2 and "not a predyn run directory" in capsys.readouterr().err
+    assert (out / "thesis.tex").read_text() == "keep me"

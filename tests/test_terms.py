@@ -1,0 +1,163 @@
+"""Each constraint term: a hand-made motion that violates it and one that satisfies it.
+
+States are built from the upright posture placed on the stairs; each term's rows are
+evaluated with the same check functions the dense check uses, in their own units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from predyn.model.io import load_model
+from predyn.optim.check import dense_check
+from predyn.optim.plan import LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD
+from predyn.optim.terms.linear import mirror_matrix, step_advance
+from predyn.optim.transcription import Transcription
+from predyn.task.config import Discretization, read_task
+from predyn.task.stairs import standing_q
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+
+
+@pytest.fixture(scope="module")
+def tr():
+    task = read_task(EXAMPLE)
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4))
+    return Transcription(load_model(), task, dynamic=True)
+
+
+def worst(tr, kind, term, q, qd=None, qdd=None, share=0.0):
+    """Worst violation (own units) of a term's rows at one node of a kind."""
+    n = tr.model.n_dof
+    qd = np.zeros(n) if qd is None else qd
+    qdd = np.zeros(n) if qdd is None else qdd
+    values = np.asarray(tr.functions[kind][1](q, qd, qdd, share)).ravel()
+    rows = tr.builders[kind].rows
+    viol = [max(r.true_lower - v, v - r.true_upper, 0.0) for r, v in zip(rows, values) if r.term == term]
+    assert viol, f"no rows of {term} at {kind}"
+    return max(viol)
+
+
+def placed(tr, foot, tread, lift=0.0, shift=(0.0, 0.0)):
+    """Standing posture moved so that ``foot`` lies flat on its target (raised by ``lift``)."""
+    m = tr.model
+    q = standing_q(m)
+    stand = {fp.name: fp for fp in m.foot_points}
+    from predyn.dynamics.kinematics import link_point
+
+    here = link_point(m, q, stand[f"ball_{foot}"].link, stand[f"ball_{foot}"].offset).ravel()
+    delta = tr.plan.target(foot, tread)[f"ball_{foot}"] - here
+    q[0:3] += delta + np.array([shift[0], shift[1], lift])
+    return q
+
+
+def test_stance_contact(tr):
+    q = placed(tr, LEAD, LEAD_TREAD)
+    assert worst(tr, "ss", "stance_contact", q) < 1e-12
+    q[0] += 0.03
+    assert worst(tr, "ss", "stance_contact", q) == pytest.approx(0.03)
+
+
+def test_initial_placement_and_foot_strike(tr):
+    q = placed(tr, LEAD, LEAD_TREAD)
+    assert worst(tr, "start", "initial_placement", q) > 0.05  # the right foot is not on tread 0
+    q_trail = placed(tr, TRAIL, TRAIL_TREAD)
+    lead_rows = [r for r in tr.builders["start"].rows if r.term == "initial_placement" and r.label.endswith(("l.x", "l.y", "l.z"))]
+    assert lead_rows
+    q_strike = placed(tr, TRAIL, 2)
+    assert worst(tr, "strike", "foot_strike", q_strike) < 1e-12
+    assert worst(tr, "strike", "foot_strike", q_trail) > 0.1
+
+
+def test_ground_penetration(tr):
+    q = placed(tr, TRAIL, TRAIL_TREAD, lift=0.05)  # the swing foot above its step
+    assert worst(tr, "ss", "ground_penetration", q) == 0.0
+    q = placed(tr, TRAIL, TRAIL_TREAD, lift=-0.02)
+    assert worst(tr, "ss", "ground_penetration", q) == pytest.approx(0.02, abs=1e-9)
+
+
+def test_stair_avoidance(tr):
+    cyl = tr.plan.cylinders()[0]
+    q = placed(tr, TRAIL, TRAIL_TREAD, lift=0.25)  # high above edge 1
+    assert worst(tr, "ss", "stair_avoidance", q) == 0.0
+    toe = tr.plan.target(TRAIL, TRAIL_TREAD)[f"toe_{TRAIL}"]
+    q = placed(tr, TRAIL, TRAIL_TREAD, lift=cyl.z - toe[2], shift=(cyl.x - toe[0], 0.0))  # toe at the cylinder axis
+    assert worst(tr, "ss", "stair_avoidance", q) == pytest.approx(cyl.radius, rel=1e-6)
+
+
+def test_self_avoidance(tr):
+    q = standing_q(tr.model)
+    assert worst(tr, "ss", "self_avoidance", q) == 0.0
+    for side in "rl":
+        q[tr.model.index(f"hip_adduction_{side}")] = 0.35  # legs crossed
+    assert worst(tr, "ss", "self_avoidance", q) > 0.02
+
+
+def test_soft_impact(tr):
+    q = placed(tr, TRAIL, 2)
+    assert worst(tr, "strike", "soft_impact", q) == 0.0
+    qd = np.zeros(tr.model.n_dof)
+    qd[tr.model.index("pelvis_tx")] = 0.4
+    assert worst(tr, "strike", "soft_impact", q, qd) == pytest.approx(0.4)
+
+
+def _over_left_foot(tr):
+    """Standing on the left leg: body moved over the left foot's target, left leg adducted
+    so that the foot stays under the body."""
+    half_hip = abs(tr.plan.target(LEAD, LEAD_TREAD)[f"ball_{LEAD}"][1])
+    q = placed(tr, LEAD, LEAD_TREAD, shift=(0.02, half_hip))
+    q[tr.model.index("hip_adduction_l")] = np.arctan(half_hip / tr.model.info["standing_hip_height"])
+    return q
+
+
+def test_torque_limits(tr):
+    q = _over_left_foot(tr)
+    assert worst(tr, "ss", "torque_limits", q) == 0.0
+    qdd = np.full(tr.model.n_dof, 60.0)
+    qdd[:6] = 0.0
+    assert worst(tr, "ss", "torque_limits", q, qdd=qdd) > 10.0
+
+
+def test_zmp(tr):
+    over_foot = _over_left_foot(tr)  # the support region stays at the target; the COM is above it
+    assert worst(tr, "ss", "zmp", over_foot) == 0.0
+    between = placed(tr, LEAD, LEAD_TREAD)  # COM between the feet: outside the single foot
+    assert worst(tr, "ss", "zmp", between) > 0.03
+    falling = np.zeros(tr.model.n_dof)
+    falling[tr.model.index("pelvis_tz")] = -9.81  # free fall: the ground cannot pull
+    assert worst(tr, "ss", "zmp", over_foot, qdd=falling) >= 0.05 - 1e-9
+
+
+def _symmetric_control_points(tr, rng):
+    m = tr.model
+    p = rng.normal(0.0, 0.05, (tr.n_ctrl, m.n_dof))
+    s = mirror_matrix(m)
+    a = step_advance(m, tr.task.stairs.step_length, tr.task.stairs.step_height)
+    p[-1] = s @ p[0] + a
+    p[-2] = p[-1] - s @ (p[1] - p[0])  # equal end slopes of a clamped uniform spline
+    return p
+
+
+def test_symmetry_and_coupling_and_joint_limits(tr):
+    rng = np.random.default_rng(3)
+    p = _symmetric_control_points(tr, rng)
+    checks = dense_check(tr, tr.decision_vector(p))
+    assert checks["symmetry"].worst < 1e-12
+    assert checks["joint_limits"].worst == 0.0
+    assert checks["arm_leg_coupling"].worst > 1e-3
+    m = tr.model
+    k = tr.task.all_terms["arm_leg_coupling"]["gain"]
+    coupled = p.copy()
+    coupled[:, m.index("shoulder_flexion_r")] = coupled[:, m.index("shoulder_flexion_l")] - k * (
+        coupled[:, m.index("hip_flexion_r")] - coupled[:, m.index("hip_flexion_l")])
+    assert dense_check(tr, tr.decision_vector(coupled))["arm_leg_coupling"].worst < 1e-12
+    bent = p.copy()
+    bent[3, m.index("knee_flexion_r")] = 5.0  # the profile peaks beyond 135°
+    assert dense_check(tr, tr.decision_vector(bent))["joint_limits"].worst > 0.1
+    moved = p.copy()
+    moved[-2:, m.index("pelvis_tx")] += 0.1  # the end 10 cm too far, end velocity unchanged
+    assert dense_check(tr, tr.decision_vector(moved))["symmetry"].worst == pytest.approx(0.1, rel=1e-6)
