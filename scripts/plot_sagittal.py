@@ -1,0 +1,68 @@
+"""Sagittal hip, knee and ankle angles and moments of a run, beside published stair-ascent data.
+
+Run: ``.venv/bin/python scripts/plot_sagittal.py RUN_DIR OUT.png`` (needs the ``plot``
+dependency group: ``.tools/bin/uv sync --group plot``). The left leg's cycle runs from its
+strike (t = 0) to its next strike (t = 2T). Moments are joint moments, extensor (hip,
+knee) and plantarflexor (ankle) positive, per kg of body mass. Reference values:
+peak knee extensor moment 1.16 ± 0.24 N·m/kg (Costigan, Deluzio & Wyss 2002, Gait
+Posture 16:31) and 0.96 N·m/kg (Reid et al. 2007, Gait Posture 26:505); knee flexion
+near 60° at foot strike and forefoot contact (Riener, Rabuffetti & Frigo 2002, Gait
+Posture 15:32).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+JOINTS = (("hip_flexion_l", "hip flexion", "hip extensor"), ("knee_flexion_l", "knee flexion", "knee extensor"),
+          ("ankle_dorsiflexion_l", "ankle dorsiflexion", "ankle plantarflexor"))
+
+
+def load(run: Path) -> tuple[dict, np.ndarray, dict[str, int], np.ndarray, np.ndarray]:
+    summary = json.loads((run / "summary.json").read_text())
+    header = (run / "motion.csv").read_text().splitlines()[0].split(",")
+    col = {name: i for i, name in enumerate(header)}
+    q = np.loadtxt(run / "motion.csv", delimiter=",", skiprows=1)
+    tau = np.loadtxt(run / "torques.csv", delimiter=",", skiprows=1)
+    return summary, q[:, 0], col, q, tau
+
+
+def main(run: Path, out: Path) -> None:
+    summary, t, col, q, tau = load(run)
+    cycle = 100 * t / t[-1]
+    mass = summary["body_mass"]
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+    for k, (dof, angle_name, moment_name) in enumerate(JOINTS):
+        axes[0, k].plot(cycle, np.degrees(q[:, col[dof]]), color="C0", label="predyn")
+        axes[0, k].set_title(f"{angle_name} (deg)")
+        axes[1, k].plot(cycle, -tau[:, col[dof]] / mass, color="C1", label="predyn")
+        axes[1, k].set_title(f"{moment_name} moment (N·m/kg)")
+        axes[1, k].set_xlabel("% of the left leg's cycle (strike to strike)")
+    knee_ext = -tau[:, col["knee_flexion_l"]] / mass
+    axes[1, 1].axhspan(1.16 - 0.24, 1.16 + 0.24, color="0.85", label="peak, Costigan 2002 (±SD)")
+    axes[1, 1].axhline(0.96, color="0.4", ls="--", label="peak, Reid 2007")
+    axes[0, 1].plot([0, 100], [60, 60], "k^", label="at strike ≈ 60°, Riener 2002")
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+    axes[1, 1].legend(fontsize=7, loc="upper right")
+    axes[0, 1].legend(fontsize=7, loc="upper right")
+    fig.suptitle(f"predyn {summary['version']}: {summary['status']} ({summary['solver_status']}), "
+                 f"tread {summary['stairs']['step_length']} m, riser {summary['stairs']['step_height']} m, "
+                 f"{summary['step_time']} s per step")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"peak knee extensor moment: {knee_ext.max():.2f} N·m/kg (stance)")
+    print(f"knee flexion at strike: {np.degrees(q[0, col['knee_flexion_l']]):.1f} deg")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]), Path(sys.argv[2]))
