@@ -30,14 +30,15 @@ def tr():
     return Transcription(load_model(), task, dynamic=True)
 
 
-def worst(tr, kind, term, q, qd=None, qdd=None, share=0.0):
-    """Worst violation (own units) of a term's rows at one node of a kind."""
+def worst(tr, kind, term, q, qd=None, qdd=None, share=0.0, labels=""):
+    """Worst violation (own units) of a term's rows (whose label contains ``labels``) at one node."""
     n = tr.model.n_dof
     qd = np.zeros(n) if qd is None else qd
     qdd = np.zeros(n) if qdd is None else qdd
     values = np.asarray(tr.functions[kind][1](q, qd, qdd, share)).ravel()
     rows = tr.builders[kind].rows
-    viol = [max(r.true_lower - v, v - r.true_upper, 0.0) for r, v in zip(rows, values) if r.term == term]
+    viol = [max(r.true_lower - v, v - r.true_upper, 0.0) for r, v in zip(rows, values)
+            if r.term == term and labels in r.label]
     assert viol, f"no rows of {term} at {kind}"
     return max(viol)
 
@@ -75,9 +76,11 @@ def test_initial_placement_and_foot_strike(tr):
 
 def test_ground_penetration(tr):
     q = placed(tr, TRAIL, TRAIL_TREAD, lift=0.05)  # the swing foot above its step
-    assert worst(tr, "ss", "ground_penetration", q) == 0.0
+    assert worst(tr, "ss", "ground_penetration", q, labels="_r") == 0.0
     q = placed(tr, TRAIL, TRAIL_TREAD, lift=-0.02)
-    assert worst(tr, "ss", "ground_penetration", q) == pytest.approx(0.02, abs=1e-9)
+    assert worst(tr, "ss", "ground_penetration", q, labels="_r") == pytest.approx(0.02, abs=1e-9)
+    stance = placed(tr, LEAD, LEAD_TREAD, lift=-0.01)  # the stance foot 1 cm into its own tread
+    assert worst(tr, "ss", "ground_penetration", stance, labels="_l") == pytest.approx(0.01, abs=1e-9)
 
 
 def test_stair_avoidance(tr):

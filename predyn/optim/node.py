@@ -34,6 +34,7 @@ class Row:
     true_upper: float
     unit: str
     nlp: bool  # False: reported by the check, left out of the NLP (implied by other rows)
+    between_only: bool = False  # in the NLP only at nodes where the feet are not held (see contact_nodes)
 
 
 @dataclass
@@ -141,7 +142,8 @@ class NodeBuilder:
 
     # -- rows -------------------------------------------------------------------------
     def add(self, term: str, label: str, expr: ca.SX, lower: float, upper: float, *, scale: float = 1.0,
-            margin: float = 0.0, check: ca.SX | None = None, unit: str = "", nlp: bool = True) -> None:
+            margin: float = 0.0, check: ca.SX | None = None, unit: str = "", nlp: bool = True,
+            between_only: bool = False) -> None:
         """A row ``lower + margin ≤ expr ≤ upper − margin`` (NLP form: divided by ``scale``).
 
         ``check`` is the same quantity in its own units, for the dense check (default expr).
@@ -150,7 +152,8 @@ class NodeBuilder:
         hi = upper - margin if np.isfinite(upper) else INF
         if lo > hi:  # an equality, or a margin wider than the gap: keep the middle
             lo = hi = 0.5 * (lower + upper)
-        self.rows.append(Row(term, label, lo / scale, hi / scale, lower, upper, unit, nlp and term in self.enabled))
+        self.rows.append(Row(term, label, lo / scale, hi / scale, lower, upper, unit, nlp and term in self.enabled,
+                             between_only))
         self.nlp_exprs.append(expr / scale)
         self.check_exprs.append(expr if check is None else check)
 

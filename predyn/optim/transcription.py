@@ -135,9 +135,10 @@ class Transcription:
 
     @cached_property
     def contact_nodes(self) -> set[int]:
-        """Nodes where the feet in contact are held: the nodes nearest the B-spline knots, the
-        lift-off and the last node. A cubic B-spline gains one control point per knot span;
-        holding a foot at more nodes than that asks for more equalities than unknowns."""
+        """Nodes where the feet in contact are held exactly: the nodes nearest the B-spline
+        knots, the lift-off and the last node. A cubic B-spline gains one control point per
+        knot span; holding a foot at more nodes than that asks for more equalities than
+        unknowns. At the other nodes a held foot keeps within ``stance_contact.tolerance``."""
         knots = np.linspace(0.0, self.plan.step_time, self.n_ctrl - 2)
         near = {int(np.argmin(np.abs(self.times - t))) for t in knots}
         lift_off = int(np.argmin(np.abs(self.times - self.plan.t_ds)))
@@ -174,12 +175,14 @@ class Transcription:
             gk, fk = mapped(q[:, idx], qd[:, idx], qdd[:, idx], shares[:, idx])
             f = f + ca.mtimes(fk, ca.DM(self.quadrature[idx]))
             picks = [(col * len(rows) + r, k, rows[r]) for col, k in enumerate(idx) for r in range(len(rows))
-                     if rows[r].nlp and (rows[r].term != "stance_contact" or k in self.contact_nodes)]
+                     if rows[r].nlp and not (rows[r].between_only and k in self.contact_nodes)]
             if picks:
                 g.append(ca.vec(gk)[[i for i, _, _ in picks]])
                 for _, k, row in picks:
-                    lbg.append(row.lower)
-                    ubg.append(row.upper)
+                    loose = row.term == "stance_contact" and k not in self.contact_nodes
+                    band = self.task.all_terms["stance_contact"]["tolerance"] if loose else 0.0
+                    lbg.append(row.lower - band)
+                    ubg.append(row.upper + band)
                     info.append(RowInfo(row.term, row.label, float(self.times[k])))
         if not self.dynamic and self.reference is not None:
             f = f + self._posture_cost(q, mats[0])

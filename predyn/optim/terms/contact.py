@@ -64,19 +64,17 @@ def _fixed_by_contact(point: str, foot: str, held: set[str]) -> bool:
 
 
 def add_ground_penetration(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
-    """Sole points not held by contact stay above their foot's own step level (m)."""
+    """Sole points stay above their foot's own step level (m); the swinging foot keeps above
+    the step it left. Points whose height the contact rows fix are constrained only at the
+    nodes where the contact rows are not enforced."""
     held = {f"{p}_{foot}" for foot, _, flat, _ in contact_sets(b.kind)
             for p, _ in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ())}
-    levels = {foot: tread for foot, tread, flat, _ in contact_sets(b.kind)}
+    levels = {foot: tread for foot, tread, _, _ in contact_sets(b.kind)}
     for foot in (LEAD, TRAIL):
+        z = plan.stairs.tread_height(levels.get(foot, TRAIL_TREAD))
         flat = any(f == foot and fl for f, _, fl, _ in contact_sets(b.kind))
-        if flat:
-            continue  # a flat foot is fully placed by its equalities
-        tread = levels.get(foot, TRAIL_TREAD)  # the swinging foot keeps above the step it left
-        z = plan.stairs.tread_height(tread)
         for point in SOLE:
             name = f"{point}_{foot}"
-            if name in held or _fixed_by_contact(point, foot, held):
-                continue
+            fixed = name in held or flat or _fixed_by_contact(point, foot, held)
             b.add("ground_penetration", name, b.point(name)[2] - z, 0.0, np.inf, margin=params["margin"], unit="m",
-                  nlp=not (b.symmetric and implied_by_symmetry(b.kind, foot)))
+                  nlp=not (b.symmetric and implied_by_symmetry(b.kind, foot)), between_only=fixed)
