@@ -38,7 +38,8 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from predyn.dynamics.compiled import cache_dir, compile_function, inverse_dynamics_function, jacobian_function
+from predyn.codegen import cache_dir, compile_function
+from predyn.dynamics.compiled import inverse_dynamics_function, jacobian_function
 from predyn.model.human import build
 from predyn.model.schema import Model
 from predyn.urdf import to_urdf

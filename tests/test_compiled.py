@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from predyn.dynamics import compiled
+from predyn import codegen as compiled
 
 
 def test_compiled_function_and_its_jacobian_match_and_are_cached(tmp_path, monkeypatch):

@@ -17,7 +17,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from predyn.dynamics.compiled import compile_function
+from predyn.codegen import compile_function
 from predyn.model.schema import Model
 from predyn.optim import terms
 from predyn.optim.bspline import basis
