@@ -37,8 +37,9 @@ def worst(tr, kind, term, q, qd=None, qdd=None, share=0.0, labels=""):
     qdd = np.zeros(n) if qdd is None else qdd
     values = np.asarray(tr.functions[kind][1](q, qd, qdd, share)).ravel()
     rows = tr.builders[kind].rows
-    viol = [max(r.true_lower - v, v - r.true_upper, 0.0) for r, v in zip(rows, values)
-            if r.term == term and labels in r.label]
+    viol = [max(r.true_lower - v if np.isfinite(r.true_lower) else 0.0,
+                v - r.true_upper if np.isfinite(r.true_upper) else 0.0, 0.0)
+            for r, v in zip(rows, values) if r.term == term and labels in r.label]
     assert viol, f"no rows of {term} at {kind}"
     return max(viol)
 
