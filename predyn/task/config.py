@@ -30,7 +30,7 @@ TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "symmetry": {},
     "self_avoidance": {"margin": 0.005},  # m
     "ground_penetration": {"margin": 0.0},  # m
-    "stair_avoidance": {"clearance": 0.01, "margin": 0.01},  # m above the nosing; m kept on the nodes
+    "stair_avoidance": {"clearance": 0.01, "margin": 0.002},  # m above the nosing; m kept on the nodes
     "stance_contact": {"tolerance": 0.0005},  # m a held foot may move at the nodes between exact holds
     "initial_placement": {},
     "foot_strike": {},
