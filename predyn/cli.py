@@ -37,15 +37,9 @@ def cmd_model_new(args: argparse.Namespace) -> int:
     return 0
 
 
-def standing_configuration(model) -> np.ndarray:
-    """Upright standing: all DOFs 0, hip point at its standing height."""
-    q = np.zeros(model.n_dof)
-    q[model.index("pelvis_tz")] = float(model.info.get("standing_hip_height", 0.0))
-    return q
-
-
 def cmd_model_check(args: argparse.Namespace) -> int:
     from predyn.dynamics.lagrange import inverse_dynamics
+    from predyn.task.stairs import standing_q
 
     model = load_model(args.model)
     g = float(np.linalg.norm(model.gravity))
@@ -54,7 +48,7 @@ def cmd_model_check(args: argparse.Namespace) -> int:
           f"{len(model.segments)} segments, {len(model.foot_points)} foot points, {len(model.spheres)} spheres")
     print(f"body mass  {model.total_mass:.2f} kg, weight {model.total_mass * g:.1f} N")
     n = model.n_dof
-    tau = inverse_dynamics(model, standing_configuration(model), np.zeros(n), np.zeros(n))
+    tau = inverse_dynamics(model, standing_q(model), np.zeros(n), np.zeros(n))
     print("\nstatic generalized forces, upright standing, no ground contact (N·m; N for translations):")
     print(f"{'dof':24s} {'tau':>10s} {'lower':>9s} {'upper':>9s}")
     for dof, t in zip(model.dofs, tau):

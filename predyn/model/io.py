@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
 
@@ -105,6 +106,16 @@ def _link(t: Table, dof_names: set[str]) -> str:
     return link
 
 
+def _entries(root: Table, key: str, build: Callable[[Table], Any]) -> list:
+    """Every ``[[key]]`` entry built and checked (no unknown key, names unique)."""
+    out = []
+    for t in root.tables(key):
+        out.append(build(t))
+        t.done()
+    _unique([e.name for e in out], root.source, key)
+    return out
+
+
 def read_model(path: str | Path) -> Model:
     """Load and check a model file; raises InputError on the first problem."""
     source = str(path)
@@ -121,27 +132,12 @@ def read_model(path: str | Path) -> Model:
     dofs = _ordered(dofs, source)
     dof_names = {d.name for d in dofs}
 
-    segments = []
-    for t in root.tables("segment"):
-        seg = Segment(_named(t), _link(t, dof_names), t.number("mass", positive=True),
-                      np.array(t.vector("com", 3)), _inertia(t))
-        t.done()
-        segments.append(seg)
-    _unique([s.name for s in segments], source, "segment")
-    feet = []
-    for t in root.tables("foot_point"):
-        fp = FootPoint(_named(t), _link(t, dof_names), np.array(t.vector("offset", 3)),
-                       t.string("foot", choices=("l", "r")))
-        t.done()
-        feet.append(fp)
-    _unique([f.name for f in feet], source, "foot_point")
-    spheres = []
-    for t in root.tables("sphere"):
-        sp = Sphere(_named(t), _link(t, dof_names), np.array(t.vector("offset", 3)),
-                    t.number("radius", positive=True))
-        t.done()
-        spheres.append(sp)
-    _unique([s.name for s in spheres], source, "sphere")
+    segments = _entries(root, "segment", lambda t: Segment(
+        _named(t), _link(t, dof_names), t.number("mass", positive=True), np.array(t.vector("com", 3)), _inertia(t)))
+    feet = _entries(root, "foot_point", lambda t: FootPoint(
+        _named(t), _link(t, dof_names), np.array(t.vector("offset", 3)), t.string("foot", choices=("l", "r"))))
+    spheres = _entries(root, "sphere", lambda t: Sphere(
+        _named(t), _link(t, dof_names), np.array(t.vector("offset", 3)), t.number("radius", positive=True)))
     root.done()
     if not segments:
         raise InputError(source, "[[segment]]", "the model has no segment with mass")

@@ -148,7 +148,7 @@ def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | N
     g_fun = ca.Function("g", [x_sym], [problem.nlp["g"], ca.jacobian(problem.nlp["g"], x_sym)])
     prog = MathematicalProgram()
     x = prog.NewContinuousVariables(problem.x0.size, "x")
-    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff  # noqa: F401
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
     def _chain(values, jac, x_ad):
         dx = ExtractGradient(x_ad)
