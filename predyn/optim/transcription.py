@@ -158,7 +158,11 @@ class Transcription:
 
     # -- the NLP -----------------------------------------------------------------------
     def nlp(self) -> tuple[dict, np.ndarray, np.ndarray, list[RowInfo]]:
-        """({x, f, g} in MX, lbg, ubg, what each row of g is)."""
+        """({x, f, g} in MX, lbg, ubg, what each row of g is); built once per transcription."""
+        return self._nlp
+
+    @cached_property
+    def _nlp(self) -> tuple[dict, np.ndarray, np.ndarray, list[RowInfo]]:
         n = self.model.n_dof
         x = ca.MX.sym("x", self.n_x)
         p = ca.reshape(x, self.n_ctrl, n)
