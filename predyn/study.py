@@ -66,10 +66,11 @@ def _problem(tr: Transcription, x0: np.ndarray) -> Problem:
 
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     """IPOPT with an exact Hessian on the cheap kinematic problem (see :mod:`predyn.optim.guess`)."""
-    rough = rough_posture(Transcription(model, task, dynamic=False))
+    plain = Transcription(model, task, dynamic=False)
+    rough = plain.decision_vector(rough_posture(plain))
     tr = Transcription(model, task, dynamic=False, reference=rough)
     options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, "off", {})
-    problem = _problem(tr, tr.decision_vector(rough))
+    problem = _problem(tr, rough)
     pulled = solve_casadi(Problem(penalty_problem(problem.nlp, problem.lbg, problem.ubg), problem.x0,
                                   problem.lbx, problem.ubx, np.zeros(0), np.zeros(0)), options, expand=True)
     problem.x0 = pulled.x

@@ -15,8 +15,9 @@ import pytest
 from predyn.model.io import load_model
 from predyn.optim.check import dense_check
 from predyn.optim.plan import LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD
-from predyn.optim.terms.linear import mirror_matrix, step_advance
+from predyn.optim.root import N_GLOBAL
 from predyn.optim.transcription import Transcription
+from predyn.study import kinematic_first_guess
 from predyn.task.config import Discretization, read_task
 from predyn.task.stairs import standing_q
 
@@ -136,32 +137,26 @@ def test_zmp(tr):
     assert worst(tr, "ss", "zmp", over_foot, qdd=falling) >= 0.05 - 1e-9
 
 
-def _symmetric_control_points(tr, rng):
+@pytest.fixture(scope="module")
+def guess(tr):
+    """The kinematic first guess of the reduced task: a symmetric, coupled motion."""
+    return tr.control_points(kinematic_first_guess(tr.model, tr.task).x)
+
+
+def test_symmetry_and_coupling_and_joint_limits(tr, guess):
     m = tr.model
-    p = rng.normal(0.0, 0.05, (tr.n_ctrl, m.n_dof))
-    s = mirror_matrix(m)
-    a = step_advance(m, tr.task.stairs.step_length, tr.task.stairs.step_height)
-    p[-1] = s @ p[0] + a
-    p[-2] = p[-1] - s @ (p[1] - p[0])  # equal end slopes of a clamped uniform spline
-    return p
-
-
-def test_symmetry_and_coupling_and_joint_limits(tr):
-    rng = np.random.default_rng(3)
-    p = _symmetric_control_points(tr, rng)
-    checks = dense_check(tr, tr.decision_vector(p))
-    assert checks["symmetry"].worst < 1e-12
+    col = {d.name: i - N_GLOBAL for i, d in enumerate(m.dofs)}
+    checks = dense_check(tr, tr.decision_vector(guess))
+    assert checks["symmetry"].worst < 1e-6
     assert checks["joint_limits"].worst == 0.0
-    assert checks["arm_leg_coupling"].worst > 1e-3
-    m = tr.model
+    assert checks["arm_leg_coupling"].worst < 1e-6
     k = tr.task.all_terms["arm_leg_coupling"]["gain"]
-    coupled = p.copy()
-    coupled[:, m.index("shoulder_flexion_r")] = coupled[:, m.index("shoulder_flexion_l")] - k * (
-        coupled[:, m.index("hip_flexion_r")] - coupled[:, m.index("hip_flexion_l")])
-    assert dense_check(tr, tr.decision_vector(coupled))["arm_leg_coupling"].worst < 1e-12
-    bent = p.copy()
-    bent[3, m.index("knee_flexion_r")] = 5.0  # the profile peaks beyond 135°
+    uncoupled = guess.copy()
+    uncoupled[:, col["shoulder_flexion_r"]] += 0.2 * k
+    assert dense_check(tr, tr.decision_vector(uncoupled))["arm_leg_coupling"].worst == pytest.approx(0.2 * k, rel=1e-3)
+    bent = guess.copy()
+    bent[3, col["knee_flexion_r"]] = 5.0  # the profile peaks beyond 135°
     assert dense_check(tr, tr.decision_vector(bent))["joint_limits"].worst > 0.1
-    moved = p.copy()
-    moved[-2:, m.index("pelvis_tx")] += 0.1  # the end 10 cm too far, end velocity unchanged
-    assert dense_check(tr, tr.decision_vector(moved))["symmetry"].worst == pytest.approx(0.1, rel=1e-6)
+    moved = guess.copy()
+    moved[-2:, col["elbow_flexion_r"]] += 0.1  # the end 0.1 rad too far, end velocity unchanged
+    assert dense_check(tr, tr.decision_vector(moved))["symmetry"].worst == pytest.approx(0.1, abs=1e-5)

@@ -183,7 +183,9 @@ def _body_segments(lay: Layout) -> list[tuple[str, str, float, np.ndarray, np.nd
 
 
 def _foot_points(lay: Layout) -> list[tuple[str, str, np.ndarray]]:
-    """Sole points of the right foot: heel, ball and toe with medial/lateral edges."""
+    """Sole points of the right foot: heel, ball and toe with medial/lateral edges. The ball
+    points (below the metatarsal heads) move with the toe segment: in forefoot contact the
+    ball and the toes lie still while the heel rolls up about the MTP joint."""
     half_w = 0.5 * lay.foot_width
     lat = np.array([0.0, -1.0, 0.0])  # lateral is −Y on the right
     ball = np.array([lay.mtp[0], lay.mtp[1], lay.heel[2]])
@@ -192,9 +194,9 @@ def _foot_points(lay: Layout) -> list[tuple[str, str, np.ndarray]]:
         ("heel_r", rear, lay.heel),
         ("heel_lateral_r", rear, lay.heel + 0.6 * half_w * lat),
         ("heel_medial_r", rear, lay.heel - 0.6 * half_w * lat),
-        ("ball_r", rear, ball),
-        ("ball_lateral_r", rear, ball + half_w * lat),
-        ("ball_medial_r", rear, ball - half_w * lat),
+        ("ball_r", fore, ball),
+        ("ball_lateral_r", fore, ball + half_w * lat),
+        ("ball_medial_r", fore, ball - half_w * lat),
         ("toe_r", fore, lay.toe),
         ("toe_lateral_r", fore, lay.toe + 0.5 * half_w * lat + np.array([-0.3 * (lay.toe[0] - ball[0]), 0, 0])),
         ("toe_medial_r", fore, lay.toe - 0.5 * half_w * lat),

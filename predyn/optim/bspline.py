@@ -1,8 +1,10 @@
-"""Clamped uniform cubic B-splines on [0, T]: basis matrices and their exact derivatives.
+"""Clamped cubic B-splines on [0, T]: basis matrices and their exact derivatives.
 
 A profile is q(t) = Σ_j N_j(t) P_j with P the control points; ``basis(times, ...)``
 returns the (len(times), n_ctrl) matrix of N_j (or of its first or second time
-derivative), so profiles at many times are one matrix product with P.
+derivative), so profiles at many times are one matrix product with P. The interior
+knots are uniform, except that one may be pinned to a given time (the end of double
+support): a profile can then change its behaviour exactly there.
 """
 
 from __future__ import annotations
@@ -12,11 +14,27 @@ import numpy as np
 DEGREE = 3
 
 
-def knots(n_ctrl: int, duration: float) -> np.ndarray:
-    """Clamped uniform knot vector (n_ctrl + 4,) on [0, duration]."""
+def breakpoints(n_ctrl: int, duration: float, pinned: float | None = None) -> np.ndarray:
+    """The n_ctrl − 2 distinct knots on [0, duration] (s): uniform, the interior one nearest
+    ``pinned`` moved onto it."""
     if n_ctrl < DEGREE + 1:
         raise ValueError(f"a cubic B-spline needs at least {DEGREE + 1} control points")
     inner = np.linspace(0.0, duration, n_ctrl - DEGREE + 1)
+    if pinned is not None and 0.0 < pinned < duration and len(inner) > 2:
+        k = 1 + int(np.argmin(np.abs(inner[1:-1] - pinned)))
+        inner[k] = pinned
+    return inner
+
+
+def pinned_index(n_ctrl: int, duration: float, pinned: float) -> int:
+    """Index j of the breakpoint equal to ``pinned``: control points j … n_ctrl − 1 alone
+    shape the profile on [pinned, duration]."""
+    return int(np.argmin(np.abs(breakpoints(n_ctrl, duration, pinned) - pinned)))
+
+
+def knots(n_ctrl: int, duration: float, pinned: float | None = None) -> np.ndarray:
+    """Clamped knot vector (n_ctrl + 4,) on [0, duration]."""
+    inner = breakpoints(n_ctrl, duration, pinned)
     return np.concatenate([[0.0] * DEGREE, inner, [duration] * DEGREE])
 
 
@@ -49,9 +67,10 @@ def _derivative_weights(u: np.ndarray, degree: int, n_funcs: int) -> np.ndarray:
     return d
 
 
-def basis(times: np.ndarray, n_ctrl: int, duration: float, derivative: int = 0) -> np.ndarray:
+def basis(times: np.ndarray, n_ctrl: int, duration: float, derivative: int = 0,
+          pinned: float | None = None) -> np.ndarray:
     """(len(times), n_ctrl) values of the basis functions or of their time derivatives (0–2)."""
-    u = knots(n_ctrl, duration)
+    u = knots(n_ctrl, duration, pinned)
     out = []
     for t in np.atleast_1d(np.asarray(times, dtype=float)):
         tt = float(np.clip(t, 0.0, duration))

@@ -14,31 +14,58 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from predyn.optim.plan import LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD
+from predyn.dynamics.kinematics import link_poses, point_position
+from predyn.optim.plan import AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD
+from predyn.optim.root import N_GLOBAL
+from predyn.optim.terms.linear import mirror_matrix
 from predyn.optim.transcription import Transcription
 
-# rough joint angles (rad) of the leading and trailing legs at the start of the step
-_LEAD_LEG = {"hip_flexion": 0.6, "knee_flexion": 0.9, "ankle_dorsiflexion": 0.1}
-_TRAIL_LEG = {"hip_flexion": -0.1, "knee_flexion": 0.2, "ankle_dorsiflexion": -0.2}
+# nominal joint angles (rad) at the left foot strike: the leading leg bent with its heel up,
+# the trailing leg nearly straight on its flat foot
+_NOMINAL = {"hip_flexion_l": 0.6, "knee_flexion_l": 0.9, "ankle_dorsiflexion_l": 0.2, "toe_dorsiflexion_l": 0.15,
+            "hip_flexion_r": -0.1, "knee_flexion_r": 0.2, "ankle_dorsiflexion_r": 0.2}
 # extra flexion of the swinging leg at mid-swing (rad), so that its foot passes above the stairs
 _SWING_LIFT = {"hip_flexion": 0.7, "knee_flexion": 1.2, "ankle_dorsiflexion": 0.1}
+_UPRIGHT_WEIGHT = 10.0
+
+
+def strike_posture(tr: Transcription) -> np.ndarray:
+    """Joint values (n_joint,) at the left foot strike: both feet on their targets (the
+    trailing one flat), pelvis upright and midway between the feet, near :data:`_NOMINAL`.
+    A small inverse-kinematics solve (IPOPT, exact Hessian)."""
+    model, plan = tr.model, tr.plan
+    j = ca.SX.sym("j", tr.n_joint)
+    zeros = ca.SX.zeros(tr.n_joint)
+    q = plan.root.function(j, zeros, zeros)[0]
+    poses = link_poses(model, q)
+    target = plan.target(TRAIL, TRAIL_TREAD)
+    rows = []
+    for point, axes in FOREFOOT_CONTACT + HEEL_CONTACT:
+        fp = next(f for f in model.foot_points if f.name == f"{point}_{TRAIL}")
+        p = point_position(poses[model.index(fp.link)], fp.offset)
+        rows += [p[AXES[a]] - target[fp.name][AXES[a]] for a in axes]
+    nominal = np.zeros(model.n_dof)
+    for name, value in _NOMINAL.items():
+        nominal[model.index(name)] = value
+    y_mid = 0.5 * (target[f"ball_{TRAIL}"][1] + plan.target(LEAD, LEAD_TREAD)[f"ball_{LEAD}"][1])
+    f = ca.sumsqr(j - nominal[N_GLOBAL:]) + _UPRIGHT_WEIGHT * (ca.sumsqr(q[3:6]) + (q[1] - y_mid) ** 2)
+    solver = ca.nlpsol("strike_posture", "ipopt", {"x": j, "f": f, "g": ca.vertcat(*rows)},
+                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
+    lo, hi = (np.array([getattr(d, b) for d in model.dofs[N_GLOBAL:]]) for b in ("lower", "upper"))
+    sol = solver(x0=nominal[N_GLOBAL:], lbg=0.0, ubg=0.0, lbx=lo, ubx=hi)
+    return np.asarray(sol["x"]).ravel()
 
 
 def rough_posture(tr: Transcription) -> np.ndarray:
-    """Control points (n_ctrl, n_dof): hip point moving one step up and forward, legs bent."""
-    model, plan = tr.model, tr.plan
-    p = np.zeros((tr.n_ctrl, model.n_dof))
-    lead = plan.target(LEAD, LEAD_TREAD)[f"ball_{LEAD}"]
-    trail = plan.target(TRAIL, TRAIL_TREAD)[f"ball_{TRAIL}"]
-    x0 = 0.5 * (lead[0] + trail[0]) - 0.05
-    z0 = float(model.info.get("standing_hip_height", 0.9)) + 0.5 * (lead[2] + trail[2]) - 0.05
-    s = np.linspace(0.0, 1.0, tr.n_ctrl)
-    p[:, model.index("pelvis_tx")] = x0 + s * tr.task.stairs.step_length
-    p[:, model.index("pelvis_tz")] = z0 + s * tr.task.stairs.step_height
-    for name, value in _LEAD_LEG.items():
-        p[:, model.index(f"{name}_{LEAD}")] = value * (1 - s) + _TRAIL_LEG[name] * s
-        p[:, model.index(f"{name}_{TRAIL}")] = _TRAIL_LEG[name] * (1 - s) + value * s + _SWING_LIFT[name] * np.sin(
-            np.pi * s) ** 2
+    """Control points (n_ctrl, n_joint): from the strike posture to its mirror image, the
+    right leg lifted in mid-swing; the stance root sets the pelvis from the leading leg."""
+    model = tr.model
+    start = strike_posture(tr)
+    end = mirror_matrix(model)[N_GLOBAL:, N_GLOBAL:] @ start
+    s = np.linspace(0.0, 1.0, tr.n_ctrl)[:, None]
+    p = (1 - s) * start + s * end
+    for name, value in _SWING_LIFT.items():
+        p[:, model.index(f"{name}_{TRAIL}") - N_GLOBAL] += value * np.sin(np.pi * s[:, 0]) ** 2
     return p
 
 

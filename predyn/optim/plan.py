@@ -17,15 +17,19 @@ from functools import cached_property
 
 import numpy as np
 
+from predyn.dynamics.kinematics import link_point, link_poses
 from predyn.model.schema import Model
+from predyn.optim.root import StanceRoot
 from predyn.task.config import StairTask
-from predyn.task.stairs import Cylinder, StairGeometry, foot_targets, geometry
+from predyn.task.stairs import Cylinder, StairGeometry, foot_targets, geometry, standing_q
 
 LEAD, TRAIL = "l", "r"
 LEAD_TREAD, TRAIL_TREAD, STRIKE_TREAD = 1, 0, 2
 # minimal point coordinates that hold a foot: the ball line fixed (5), the toes flat (1), the heel down (1)
 FOREFOOT_CONTACT = (("ball_medial", "xyz"), ("ball_lateral", "xz"), ("toe", "z"))
 HEEL_CONTACT = (("heel", "z"),)
+# coordinates whose velocities give the toe segment's whole twist: a striking forefoot at rest
+FOREFOOT_REST = (("toe_medial", "xyz"), ("toe_lateral", "xz"), ("toe", "z"))
 SOLE = ("heel", "heel_lateral", "heel_medial", "ball", "ball_lateral", "ball_medial", "toe", "toe_lateral",
         "toe_medial")
 FOREFOOT_REGION = ("ball_lateral", "ball_medial", "toe_medial", "toe", "toe_lateral")
@@ -103,8 +107,18 @@ class StepPlan:
         """Share of the ground reaction on the trailing foot: 1 at strike, 0 at its lift-off."""
         return 1.0 - smoothstep(t / self.t_ds) if t <= self.t_ds else 0.0
 
+    @cached_property
+    def root(self) -> StanceRoot:
+        """The leading foot's toe segment, flat on its target for the whole step, as the root."""
+        toe = next(fp for fp in self.model.foot_points if fp.name == f"toe_{LEAD}")
+        q = standing_q(self.model)
+        pose = np.array(link_poses(self.model, q)[self.model.index(toe.link)], dtype=float)
+        pose[:3, 3] += self.target(LEAD, LEAD_TREAD)[toe.name] - link_point(self.model, q, toe.link, toe.offset).ravel()
+        return StanceRoot(self.model, toe.link, pose)
+
     def foot_link(self, foot: str) -> str:
-        return next(fp.link for fp in self.model.foot_points if fp.name == f"ball_{foot}")
+        """The link the ground pushes: the rear foot, which carries the heel."""
+        return next(fp.link for fp in self.model.foot_points if fp.name == f"heel_{foot}")
 
     def support_edges(self, foot: str, tread: int, region: str) -> list[Edge]:
         """Inward edges of the part of a flat foot that touches its tread ('forefoot' | 'full')."""

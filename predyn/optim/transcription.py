@@ -1,12 +1,13 @@
 """From a task to an NLP: B-spline control points → node profiles → term rows.
 
-The decision vector is ``x = vec(P)``, P of shape (n_ctrl, n_dof) stored column by
-column (all control points of DOF 0, then DOF 1, …). At the N nodes t_k the profiles
-are ``Q = B0 P``, ``Q̇ = B1 P``, ``Q̈ = B2 P`` (B-spline basis matrices). Each node kind
-(start, ds, ss, strike) has one SX function of (q, q̇, q̈, share), mapped over its
-nodes; the rows of all nodes, then the linear rows (symmetry, arm–leg coupling), make
-up g. Derivatives are exact: CasADi differentiates each node function and chains
-through the linear B-spline maps.
+The decision vector is ``x = vec(P)``, P of shape (n_ctrl, 49) stored column by column
+(all control points of joint DOF 6, then DOF 7, …): the 49 DOFs after the 6 global
+ones. At the N nodes t_k the joint profiles are ``J = B0 P``, ``J̇ = B1 P``, ``J̈ = B2 P``
+(B-spline basis matrices); the stance root (:mod:`predyn.optim.root`) adds the global
+DOFs that keep the leading foot's toes still. Each node kind (start, ds, ss, strike)
+has one SX function of (q, q̇, q̈, share), mapped over its nodes; the rows of all nodes,
+then symmetry and arm–leg coupling, make up g. Derivatives are exact: CasADi
+differentiates each node function and chains through the root and the B-spline maps.
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ import numpy as np
 from predyn.codegen import compile_function
 from predyn.model.schema import Model
 from predyn.optim import terms
-from predyn.optim.bspline import basis
+from predyn.optim.bspline import basis, breakpoints, pinned_index
 from predyn.optim.node import NodeBuilder, Row
 from predyn.optim.plan import StepPlan
+from predyn.optim.root import N_GLOBAL
 from predyn.optim.terms.linear import control_point_bounds, coupling_rows, mirror_matrix, step_advance
 from predyn.task.config import StairTask
 
@@ -47,7 +49,7 @@ class Transcription:
     model: Model
     task: StairTask
     dynamic: bool = True  # False: the kinematic first-guess problem (smoothness, kinematic terms)
-    reference: np.ndarray | None = None  # (n_ctrl, n_dof) posture the first-guess problem stays near
+    reference: np.ndarray | None = None  # decision vector of the posture the first-guess problem stays near
     builders: dict[str, NodeBuilder] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -62,8 +64,13 @@ class Transcription:
         return self.task.discretization.control_points
 
     @property
+    def n_joint(self) -> int:
+        """DOFs with B-spline profiles: all but the 6 global ones, which the stance root sets."""
+        return self.model.n_dof - N_GLOBAL
+
+    @property
     def n_x(self) -> int:
-        return self.n_ctrl * self.model.n_dof
+        return self.n_ctrl * self.n_joint
 
     @cached_property
     def times(self) -> np.ndarray:
@@ -81,17 +88,22 @@ class Transcription:
         return [self.kind_at(t, k == 0) for k, t in enumerate(self.times)]
 
     def control_points(self, x: np.ndarray) -> np.ndarray:
-        """(n_ctrl, n_dof) from the decision vector."""
-        return np.asarray(x, dtype=float).reshape(self.model.n_dof, self.n_ctrl).T
+        """(n_ctrl, n_joint) from the decision vector."""
+        return np.asarray(x, dtype=float).reshape(self.n_joint, self.n_ctrl).T
 
     def decision_vector(self, p: np.ndarray) -> np.ndarray:
-        return np.asarray(p, dtype=float).T.reshape(-1)
+        """x from control points (n_ctrl, n_joint), or (n_ctrl, n_dof) whose global columns are dropped."""
+        p = np.asarray(p, dtype=float)
+        return (p[:, N_GLOBAL:] if p.shape[1] == self.model.n_dof else p).T.reshape(-1)
+
+    def basis(self, times: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """(len(times), n_ctrl) basis of the profiles; a knot sits at the lift-off."""
+        return basis(times, self.n_ctrl, self.plan.step_time, derivative, pinned=self.plan.t_ds)
 
     def profiles(self, x: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q, q̇, q̈ at ``times``, each (len(times), n_dof)."""
+        """q, q̇, q̈ at ``times``, each (len(times), n_dof), the global DOFs from the stance root."""
         p = self.control_points(x)
-        t_end = self.plan.step_time
-        return tuple(basis(times, self.n_ctrl, t_end, d) @ p for d in range(3))
+        return self.plan.root.expand(*(self.basis(times, d) @ p for d in range(3)))
 
     # -- node functions ----------------------------------------------------------------
     def _builder(self, kind: str) -> NodeBuilder:
@@ -139,7 +151,7 @@ class Transcription:
         knots, the lift-off and the last node. A cubic B-spline gains one control point per
         knot span; holding a foot at more nodes than that asks for more equalities than
         unknowns. At the other nodes a held foot keeps within ``stance_contact.tolerance``."""
-        knots = np.linspace(0.0, self.plan.step_time, self.n_ctrl - 2)
+        knots = breakpoints(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
         near = {int(np.argmin(np.abs(self.times - t))) for t in knots}
         lift_off = int(np.argmin(np.abs(self.times - self.plan.t_ds)))
         return near | {lift_off, len(self.times) - 1}
@@ -163,12 +175,10 @@ class Transcription:
 
     @cached_property
     def _nlp(self) -> tuple[dict, np.ndarray, np.ndarray, list[RowInfo]]:
-        n = self.model.n_dof
         x = ca.MX.sym("x", self.n_x)
-        p = ca.reshape(x, self.n_ctrl, n)
-        t_end = self.plan.step_time
-        mats = [ca.sparsify(ca.DM(basis(self.times, self.n_ctrl, t_end, d))) for d in range(3)]
-        q, qd, qdd = [(m @ p).T for m in mats]
+        p = ca.reshape(x, self.n_ctrl, self.n_joint)
+        mats = [ca.sparsify(ca.DM(self.basis(self.times, d))) for d in range(3)]
+        q, qd, qdd = self.plan.root.function.map(len(self.times))(*[(m @ p).T for m in mats])
         shares = ca.DM([self.plan.trailing_share(t) for t in self.times]).T
         g, lbg, ubg, info = [], [], [], []
         f = 0
@@ -189,45 +199,50 @@ class Transcription:
                     ubg.append(row.upper + band)
                     info.append(RowInfo(row.term, row.label, float(self.times[k])))
         if not self.dynamic and self.reference is not None:
-            f = f + self._posture_cost(q, mats[0])
-        for label, expr, lo, hi in self._linear_rows(p):
+            f = f + self._posture_cost(q)
+        for label, expr, lo, hi in self._linear_rows(p, q, qd):
             g.append(expr)
             lbg += [lo] * expr.numel()
             ubg += [hi] * expr.numel()
             info += [RowInfo(label.split(":")[0], f"{label}[{i}]", None) for i in range(expr.numel())]
         return {"x": x, "f": f, "g": ca.vertcat(*g)}, np.array(lbg), np.array(ubg), info
 
-    def _posture_cost(self, q: ca.MX, b0: ca.DM) -> ca.MX:
+    def _posture_cost(self, q: ca.MX) -> ca.MX:
         """Σ_k w_k ‖q_k − q_ref,k‖² over the DOFs other than the hip point's advance (rad², m²)."""
-        ref = np.asarray(b0 @ ca.DM(self.reference)).T  # (n_dof, N)
+        ref = self.profiles(self.reference, self.times)[0].T  # (n_dof, N)
         free = [i for i, d in enumerate(self.model.dofs) if d.name not in ("pelvis_tx", "pelvis_tz")]
         diff = q[free, :] - ca.DM(ref[free, :])
         return POSTURE_WEIGHT * ca.sum1(diff**2) @ ca.DM(self.quadrature)
 
-    def _linear_rows(self, p: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
+    def _linear_rows(self, p: ca.MX, q: ca.MX, qd: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
+        """Symmetry of the end states (q, q̇ of the nodes, n_dof × N) and arm–leg coupling."""
         out = []
         t_end = self.plan.step_time
         if "symmetry" in self.enabled:
             s = ca.sparsify(ca.DM(mirror_matrix(self.model)))
             a = ca.DM(step_advance(self.model, self.task.stairs.step_length, self.task.stairs.step_height))
-            b1 = ca.sparsify(ca.DM(basis([0.0, t_end], self.n_ctrl, t_end, 1)))
-            pos = p[self.n_ctrl - 1, :].T - s @ p[0, :].T - a
-            vel = (b1[1, :] @ p).T - s @ (b1[0, :] @ p).T
+            pos = q[:, -1] - s @ q[:, 0] - a
+            vel = qd[:, -1] - s @ qd[:, 0]
             out += [("symmetry:position", pos, 0.0, 0.0), ("symmetry:velocity", vel * t_end, 0.0, 0.0)]
         if "arm_leg_coupling" in self.enabled:
             gain = self.task.terms["arm_leg_coupling"]["gain"]
             # with symmetry, coupling on the first two control points implies it on the last two
             last = self.n_ctrl - 2 if "symmetry" in self.enabled else self.n_ctrl
             for label, c in coupling_rows(self.model, gain):
-                out.append((f"arm_leg_coupling:{label}", p[:last, :] @ ca.sparsify(ca.DM(c)), 0.0, 0.0))
+                out.append((f"arm_leg_coupling:{label}", p[:last, :] @ ca.sparsify(ca.DM(c[N_GLOBAL:])), 0.0, 0.0))
         return out
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """lbx, ubx: joint-angle limits on the control points (when the term is on)."""
+        """lbx, ubx: joint-angle limits on the control points (when the term is on); with
+        stance contact on, the leading foot's toe joint is 0 (heel down, foot flat) from the
+        lift-off on: its control points from the knot there are fixed."""
         lo, hi = control_point_bounds(self.model, self.n_ctrl)
         if "joint_limits" not in self.enabled:
-            lo = np.where(np.arange(self.model.n_dof) < 6, lo, -np.inf)
-            hi = np.where(np.arange(self.model.n_dof) < 6, hi, np.inf)
+            lo, hi = np.full_like(lo, -np.inf), np.full_like(hi, np.inf)
+        if "stance_contact" in self.enabled:
+            flat = pinned_index(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
+            toe = self.model.index(self.plan.root.link)  # the root link is the toe segment; its DOF the toe joint
+            lo[flat:, toe] = hi[flat:, toe] = 0.0
         return self.decision_vector(lo), self.decision_vector(hi)
 
     def objective_scale(self) -> float:

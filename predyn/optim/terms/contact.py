@@ -1,12 +1,17 @@
 """Feet on the stairs: placement (Fig. 4), stance contact, foot strike (13), soft impact,
-and ground penetration on each step's own level."""
+and ground penetration on each step's own level.
+
+The leading foot's toe segment is the root of the body (:mod:`predyn.optim.root`) and its
+heel is held down by fixed control points of its toe joint: its rows are exact by
+construction, so they are checked but left out of the NLP (they would be constant rows).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from predyn.optim.node import NodeBuilder
-from predyn.optim.plan import (AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, SOLE, STRIKE_TREAD, TRAIL,
+from predyn.optim.plan import (AXES, FOREFOOT_CONTACT, FOREFOOT_REST, HEEL_CONTACT, LEAD, LEAD_TREAD, SOLE, STRIKE_TREAD, TRAIL,
                                TRAIL_TREAD, StepPlan)
 
 
@@ -33,7 +38,7 @@ def add_contacts(b: NodeBuilder, plan: StepPlan) -> None:
     """Equalities that hold each foot in contact at its target (m)."""
     for foot, tread, flat, term in contact_sets(b.kind):
         target = plan.target(foot, tread)
-        nlp = not (b.symmetric and implied_by_symmetry(b.kind, foot))
+        nlp = foot != LEAD and not (b.symmetric and implied_by_symmetry(b.kind, foot))
         for point, axes in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ()):
             name = f"{point}_{foot}"
             p = b.point(name)
@@ -43,14 +48,15 @@ def add_contacts(b: NodeBuilder, plan: StepPlan) -> None:
 
 
 def add_soft_impact(b: NodeBuilder, plan: StepPlan) -> None:
-    """The striking foot arrives at rest: velocities of its contact coordinates are zero (m/s)."""
+    """The striking forefoot (the toe segment) arrives at rest: velocities of its points are
+    zero (m/s). With symmetry on, its velocity mirrors the root's at t = 0, which is zero."""
     if b.kind != "strike":
         return
-    for point, axes in FOREFOOT_CONTACT:
+    for point, axes in FOREFOOT_REST:
         name = f"{point}_{TRAIL}"
         v = b.point_velocity(name)
         for axis in axes:
-            b.add("soft_impact", f"{name}.v{axis}", v[AXES[axis]], 0.0, 0.0, unit="m/s")
+            b.add("soft_impact", f"{name}.v{axis}", v[AXES[axis]], 0.0, 0.0, unit="m/s", nlp=not b.symmetric)
 
 
 def _fixed_by_contact(point: str, foot: str, held: set[str]) -> bool:
@@ -76,5 +82,6 @@ def add_ground_penetration(b: NodeBuilder, plan: StepPlan, params: dict) -> None
         for point in SOLE:
             name = f"{point}_{foot}"
             fixed = name in held or flat or _fixed_by_contact(point, foot, held)
+            rooted = foot == LEAD and (flat or not point.startswith("heel"))  # only a lifted heel moves
             b.add("ground_penetration", name, b.point(name)[2] - z, 0.0, np.inf, margin=params["margin"], unit="m",
-                  nlp=not (b.symmetric and implied_by_symmetry(b.kind, foot)), between_only=fixed)
+                  nlp=not (rooted or (b.symmetric and implied_by_symmetry(b.kind, foot))), between_only=fixed)
