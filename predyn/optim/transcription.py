@@ -74,11 +74,13 @@ class Transcription:
 
     @cached_property
     def times(self) -> np.ndarray:
-        """Node times: uniform over the step, plus the end of double support (the lift-off)."""
-        uniform = np.linspace(0.0, self.plan.step_time, self.task.discretization.nodes)
-        if np.min(np.abs(uniform - self.plan.t_ds)) < 1e-9:
-            return uniform
-        return np.sort(np.append(uniform, self.plan.t_ds))
+        """Node times: uniform over the step, the end of double support (the lift-off), and
+        ``double_support_nodes`` more spread evenly inside double support, where the load
+        passes from one foot to the other within a few tens of milliseconds."""
+        disc = self.task.discretization
+        extra = np.linspace(0.0, self.plan.t_ds, disc.double_support_nodes + 2)
+        times = np.sort(np.concatenate([np.linspace(0.0, self.plan.step_time, disc.nodes), extra]))
+        return times[np.concatenate([[True], np.diff(times) > 1e-9])]
 
     def kind_at(self, t: float, first: bool = False) -> str:
         return "start" if first else self.plan.kind(t)

@@ -68,6 +68,7 @@ class Discretization:
     control_points: int
     nodes: int
     check_factor: int  # the dense check grid has check_factor × more intervals than the nodes
+    double_support_nodes: int = 0  # extra nodes spread evenly inside double support
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,7 @@ def read_task(path: str | Path) -> StairTask:
         control_points=di.integer("control_points", 10, low=5, high=60),
         nodes=di.integer("nodes", 31, low=6, high=400),
         check_factor=di.integer("check_factor", 4, low=4, high=50),
+        double_support_nodes=di.integer("double_support_nodes", 0, low=0, high=100),
     )
     di.done()
 
