@@ -20,7 +20,8 @@ from predyn.model.io import load_model
 from predyn.tables import read_contacts, read_dof_table
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-REDUCED = {"control_points": 8, "nodes": 11, "max_iterations": 40, "tolerance": 1e-4}
+REDUCED = {"control_points": 8, "nodes": 11, "double_support_nodes": 2, "start_iterations": 25, "max_iterations": 40,
+           "tolerance": 1e-4}
 
 
 def reduced(text: str) -> str:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import casadi as ca
@@ -29,6 +29,11 @@ class SolverReport:
     iterations: int
     objective: float  # NLP (scaled) objective
     seconds: float
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None  # (λ_g, λ_x) where the solver gives them
+
+# IPOPT options that restart an interior point close to where a previous solve stopped
+WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
+              "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
 
 
 @dataclass
@@ -46,10 +51,10 @@ class Problem:
 class _IterationCallback(ca.Callback):
     """Called by CasADi's NLP solvers after each iteration: reports objective and infeasibility."""
 
-    def __init__(self, nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: Progress) -> None:
+    def __init__(self, nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: Progress, first: int = 0) -> None:
         ca.Callback.__init__(self)
         self.nx, self.ng, self.lbg, self.ubg, self.report = nx, ng, lbg, ubg, report
-        self.iteration = 0
+        self.iteration = first
         self.construct("progress", {})
 
     def get_n_in(self) -> int:
@@ -115,25 +120,56 @@ def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
 
 def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | None = None,
                  expand: bool = False) -> SolverReport:
-    """IPOPT or sqpmethod on the problem; the status is the solver's return status."""
+    """IPOPT or sqpmethod on the problem; the status is the solver's return status.
+
+    IPOPT with an exact Hessian and ``start_iterations`` > 0 runs that many cheap
+    limited-memory iterations first, then restarts warm (iterate and multipliers) with
+    the exact Hessian; the report adds both phases up and carries the last one's status.
+    """
+    if options.name == "ipopt" and options.hessian == "exact" and options.start_iterations > 0:
+        return _two_phase(problem, options, progress, expand)
+    return _solve_once(problem, options, progress, expand)
+
+
+def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | None, expand: bool) -> SolverReport:
+    start = replace(options, hessian="limited-memory", max_iterations=options.start_iterations)
+    first = _solve_once(problem, start, progress, expand)
+    if first.converged:
+        return first
+    rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
+                   max_iterations=max(options.max_iterations - first.iterations, 1),
+                   options={**WARM_START, **options.options})
+    warm = Problem(problem.nlp, first.x, problem.lbx, problem.ubx, problem.lbg, problem.ubg)
+    second = _solve_once(warm, rest, progress, expand, first.multipliers, first.iterations)
+    second.iterations += first.iterations
+    second.seconds += first.seconds
+    return second
+
+
+def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None, expand: bool,
+                multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
     opts = _casadi_options(options)
     opts["expand"] = expand
     callback = None
     if progress is not None:
-        callback = _IterationCallback(problem.x0.size, problem.lbg.size, problem.lbg, problem.ubg, progress)
+        callback = _IterationCallback(problem.x0.size, problem.lbg.size, problem.lbg, problem.ubg, progress, counted)
         opts["iteration_callback"] = callback
     try:
         solver = ca.nlpsol("predyn", options.name, problem.nlp, opts)
     except RuntimeError as exc:
         raise InputError("solver.options", "", f"{options.name} rejected an option: {str(exc).splitlines()[-1]}") from None
+    args = {"x0": problem.x0, "lbx": problem.lbx, "ubx": problem.ubx, "lbg": problem.lbg, "ubg": problem.ubg}
+    if multipliers is not None:
+        args.update(lam_g0=multipliers[0], lam_x0=multipliers[1])
     start = time.perf_counter()
-    result = solver(x0=problem.x0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg, ubg=problem.ubg)
+    result = solver(**args)
     seconds = time.perf_counter() - start
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     converged = bool(stats.get("success", False)) and status in CONVERGED
+    lam = (np.asarray(result["lam_g"]).ravel(), np.asarray(result["lam_x"]).ravel())
     return SolverReport(np.asarray(result["x"]).ravel(), converged, status, int(stats.get("iter_count", 0)),
-                        float(result["f"]), seconds)
+                        float(result["f"]), seconds, lam)
 
 
 def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:

@@ -61,6 +61,7 @@ class SolverOptions:
     max_time_s: float
     compile: str  # "off" | "fast" | "optimized": node functions and derivatives as C (cached)
     options: dict[str, Any]
+    start_iterations: int = 0  # IPOPT, exact Hessian: limited-memory iterations first, then warm-started exact
 
 
 @dataclass(frozen=True)
@@ -148,6 +149,7 @@ def read_task(path: str | Path) -> StairTask:
         max_time_s=so.number("max_time_s", 1800.0, positive=True),
         compile=so.string("compile", "off", choices=COMPILE_MODES),
         options=dict(options),
+        start_iterations=so.integer("start_iterations", 0, low=0),
     )
     so.done()
 

@@ -1,0 +1,38 @@
+"""The solver layer on a small NLP: statuses are the solver's own, and the two-phase IPOPT
+(limited-memory start, warm exact restart) adds up its phases honestly."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from predyn.optim.solvers import Problem, solve_casadi
+from predyn.task.config import SolverOptions
+
+
+def _rosenbrock_on_a_disc() -> Problem:
+    x = ca.MX.sym("x", 2)
+    nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, "g": x[0] ** 2 + x[1] ** 2}
+    return Problem(nlp, np.array([-1.2, 1.0]), np.full(2, -5.0), np.full(2, 5.0), np.array([-np.inf]), np.array([1.5]))
+
+
+def _options(**kw) -> SolverOptions:
+    base = dict(name="ipopt", max_iterations=200, tolerance=1e-8, hessian="exact", max_time_s=60.0, compile="off",
+                options={}, start_iterations=0)
+    base.update(kw)
+    return SolverOptions(**base)
+
+
+def test_two_phase_counts_both_phases_and_reports_the_last_status():
+    seen: list[int] = []
+    report = solve_casadi(_rosenbrock_on_a_disc(), _options(start_iterations=4),
+                          lambda it, f, inf: seen.append(it))
+    assert report.converged and report.status == "Solve_Succeeded"
+    assert report.iterations > 4
+    assert seen == sorted(seen) and seen[-1] == report.iterations  # one running count over both phases
+    assert abs(report.x @ report.x - 1.5) < 1e-7  # the disc excludes (1, 1): the optimum is on its edge
+
+
+def test_an_iteration_limit_is_not_reported_as_convergence():
+    report = solve_casadi(_rosenbrock_on_a_disc(), _options(hessian="limited-memory", max_iterations=3))
+    assert not report.converged and report.status == "Maximum_Iterations_Exceeded"
