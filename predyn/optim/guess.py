@@ -1,6 +1,8 @@
-"""The built-in first guess: a rough stair posture, then a kinematic solve.
+"""The built-in first guess: a rough stair motion, then a kinematic solve.
 
-First a penalty problem pulls the rough posture onto the constraints (squared violations,
+The rough motion goes from an inverse-kinematics posture at the left foot strike to its
+mirror image at the right foot strike, the swinging leg flexed at mid-swing. A penalty
+problem pulls the rough posture onto the constraints (squared violations,
 with the posture and smoothness terms kept small): started from a rough posture, the
 constrained problem otherwise wanders into contorted local optima. Then the kinematic
 problem keeps every kinematic term of the task (feet on their treads,
@@ -32,7 +34,8 @@ _UPRIGHT_WEIGHT = 10.0
 def strike_posture(tr: Transcription) -> np.ndarray:
     """Joint values (n_joint,) at the left foot strike: both feet on their targets (the
     trailing one flat), pelvis upright and midway between the feet, near :data:`_NOMINAL`.
-    A small inverse-kinematics solve (IPOPT, exact Hessian)."""
+    A small inverse-kinematics solve (IPOPT, exact Hessian); its status is not reported,
+    the kinematic problem that starts from it reports its own."""
     model, plan = tr.model, tr.plan
     j = ca.SX.sym("j", tr.n_joint)
     zeros = ca.SX.zeros(tr.n_joint)
