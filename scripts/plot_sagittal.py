@@ -59,7 +59,9 @@ def main(run: Path, out: Path) -> None:
                  f"{summary['step_time']} s per step")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
-    print(f"peak knee extensor moment: {knee_ext.max():.2f} N·m/kg (stance)")
+    stance = t <= summary["step_time"] + summary["double_support_time"]  # the left foot on tread 1
+    print(f"peak knee extensor moment: {knee_ext[stance].max():.2f} N·m/kg in the left stance, "
+          f"{knee_ext.max():.2f} over the whole cycle")
     print(f"knee flexion at strike: {np.degrees(q[0, col['knee_flexion_l']]):.1f} deg")
     print(f"wrote {out}")
 
