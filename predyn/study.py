@@ -27,6 +27,7 @@ from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
 from predyn.optim.guess import penalty_problem, rough_posture
+from predyn.optim.plan import StepPlan
 from predyn.optim.solvers import Problem, SolverReport, live_line, solve, solve_casadi
 from predyn.optim.transcription import Transcription
 from predyn.stride import stride
@@ -66,8 +67,8 @@ def _problem(tr: Transcription, x0: np.ndarray) -> Problem:
 
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     """IPOPT with an exact Hessian on the cheap kinematic problem (see :mod:`predyn.optim.guess`)."""
-    plain = Transcription(model, task, dynamic=False)
-    rough = plain.decision_vector(rough_posture(plain))
+    plan = StepPlan(model, task)
+    rough = Transcription.decision_vector(rough_posture(plan, task.discretization.control_points))
     tr = Transcription(model, task, dynamic=False, reference=rough)
     options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, "off", {})
     problem = _problem(tr, rough)

@@ -25,7 +25,7 @@ def test_objective_gradient_and_constraint_jacobian_match_finite_differences():
     f = ca.Function("f", [x], [nlp["f"], nlp["g"]])
     d = ca.Function("d", [x], [ca.gradient(nlp["f"], x), ca.jacobian(nlp["g"], x)])
     rng = np.random.default_rng(5)
-    x0 = tr.decision_vector(rough_posture(tr)) + rng.normal(0, 0.02, tr.n_x)
+    x0 = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl)) + rng.normal(0, 0.02, tr.n_x)
     grad, jac = (np.asarray(ca.densify(v)) for v in d(x0))
     h = 1e-6
     cols = rng.choice(tr.n_x, 40, replace=False)

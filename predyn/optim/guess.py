@@ -17,10 +17,9 @@ import casadi as ca
 import numpy as np
 
 from predyn.dynamics.kinematics import link_poses, point_position
-from predyn.optim.plan import AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD
+from predyn.optim.plan import AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD, StepPlan
 from predyn.optim.root import N_GLOBAL
-from predyn.optim.terms.linear import mirror_matrix
-from predyn.optim.transcription import Transcription
+from predyn.optim.terms.linear import control_point_bounds, mirror_matrix
 
 # nominal joint angles (rad) at the left foot strike: the leading leg bent with its heel up,
 # the trailing leg nearly straight on its flat foot
@@ -31,14 +30,14 @@ _SWING_LIFT = {"hip_flexion": 0.7, "knee_flexion": 1.2, "ankle_dorsiflexion": 0.
 _UPRIGHT_WEIGHT = 10.0
 
 
-def strike_posture(tr: Transcription) -> np.ndarray:
+def strike_posture(plan: StepPlan) -> np.ndarray:
     """Joint values (n_joint,) at the left foot strike: both feet on their targets (the
     trailing one flat), pelvis upright and midway between the feet, near :data:`_NOMINAL`.
     A small inverse-kinematics solve (IPOPT, exact Hessian); its status is not reported,
     the kinematic problem that starts from it reports its own."""
-    model, plan = tr.model, tr.plan
-    j = ca.SX.sym("j", tr.n_joint)
-    zeros = ca.SX.zeros(tr.n_joint)
+    model, n_joint = plan.model, plan.root.n_joint
+    j = ca.SX.sym("j", n_joint)
+    zeros = ca.SX.zeros(n_joint)
     q = plan.root.function(j, zeros, zeros)[0]
     poses = link_poses(model, q)
     target = plan.target(TRAIL, TRAIL_TREAD)
@@ -54,18 +53,18 @@ def strike_posture(tr: Transcription) -> np.ndarray:
     f = ca.sumsqr(j - nominal[N_GLOBAL:]) + _UPRIGHT_WEIGHT * (ca.sumsqr(q[3:6]) + (q[1] - y_mid) ** 2)
     solver = ca.nlpsol("strike_posture", "ipopt", {"x": j, "f": f, "g": ca.vertcat(*rows)},
                        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
-    lo, hi = (np.array([getattr(d, b) for d in model.dofs[N_GLOBAL:]]) for b in ("lower", "upper"))
+    lo, hi = (b[0, N_GLOBAL:] for b in control_point_bounds(model, 1))
     sol = solver(x0=nominal[N_GLOBAL:], lbg=0.0, ubg=0.0, lbx=lo, ubx=hi)
     return np.asarray(sol["x"]).ravel()
 
 
-def rough_posture(tr: Transcription) -> np.ndarray:
+def rough_posture(plan: StepPlan, n_ctrl: int) -> np.ndarray:
     """Control points (n_ctrl, n_joint): from the strike posture to its mirror image, the
     right leg lifted in mid-swing; the stance root sets the pelvis from the leading leg."""
-    model = tr.model
-    start = strike_posture(tr)
+    model = plan.model
+    start = strike_posture(plan)
     end = mirror_matrix(model)[N_GLOBAL:, N_GLOBAL:] @ start
-    s = np.linspace(0.0, 1.0, tr.n_ctrl)[:, None]
+    s = np.linspace(0.0, 1.0, n_ctrl)[:, None]
     p = (1 - s) * start + s * end
     for name, value in _SWING_LIFT.items():
         p[:, model.index(f"{name}_{TRAIL}") - N_GLOBAL] += value * np.sin(np.pi * s[:, 0]) ** 2

@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from predyn.dynamics.kinematics import link_point, link_poses
+from predyn.dynamics.kinematics import link_poses, point_position
 from predyn.model.schema import Model
 from predyn.optim.root import StanceRoot
 from predyn.task.config import StairTask
@@ -113,7 +113,7 @@ class StepPlan:
         toe = next(fp for fp in self.model.foot_points if fp.name == f"toe_{LEAD}")
         q = standing_q(self.model)
         pose = np.array(link_poses(self.model, q)[self.model.index(toe.link)], dtype=float)
-        pose[:3, 3] += self.target(LEAD, LEAD_TREAD)[toe.name] - link_point(self.model, q, toe.link, toe.offset).ravel()
+        pose[:3, 3] += self.target(LEAD, LEAD_TREAD)[toe.name] - point_position(pose, toe.offset).ravel()
         return StanceRoot(self.model, toe.link, pose)
 
     def foot_link(self, foot: str) -> str:

@@ -139,8 +139,7 @@ def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | No
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
                    max_iterations=max(options.max_iterations - first.iterations, 1),
                    options={**WARM_START, **options.options})
-    warm = Problem(problem.nlp, first.x, problem.lbx, problem.ubx, problem.lbg, problem.ubg)
-    second = _solve_once(warm, rest, progress, expand, first.multipliers, first.iterations)
+    second = _solve_once(replace(problem, x0=first.x), rest, progress, expand, first.multipliers, first.iterations)
     second.iterations += first.iterations
     second.seconds += first.seconds
     return second

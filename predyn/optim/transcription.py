@@ -93,10 +93,10 @@ class Transcription:
         """(n_ctrl, n_joint) from the decision vector."""
         return np.asarray(x, dtype=float).reshape(self.n_joint, self.n_ctrl).T
 
-    def decision_vector(self, p: np.ndarray) -> np.ndarray:
-        """x from control points (n_ctrl, n_joint), or (n_ctrl, n_dof) whose global columns are dropped."""
-        p = np.asarray(p, dtype=float)
-        return (p[:, N_GLOBAL:] if p.shape[1] == self.model.n_dof else p).T.reshape(-1)
+    @staticmethod
+    def decision_vector(p: np.ndarray) -> np.ndarray:
+        """x from control points (n_ctrl, n_joint)."""
+        return np.asarray(p, dtype=float).T.reshape(-1)
 
     def basis(self, times: np.ndarray, derivative: int = 0) -> np.ndarray:
         """(len(times), n_ctrl) basis of the profiles; a knot sits at the lift-off."""
@@ -245,7 +245,7 @@ class Transcription:
             flat = pinned_index(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
             toe = self.model.index(self.plan.root.link)  # the root link is the toe segment; its DOF the toe joint
             lo[flat:, toe] = hi[flat:, toe] = 0.0
-        return self.decision_vector(lo), self.decision_vector(hi)
+        return self.decision_vector(lo[:, N_GLOBAL:]), self.decision_vector(hi[:, N_GLOBAL:])
 
     def objective_scale(self) -> float:
         """Multiply the NLP objective by this to get ∫ Σ τ² dt in N²·m²·s."""
