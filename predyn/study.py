@@ -60,9 +60,10 @@ class StudyResult:
 
 
 def _problem(tr: Transcription, x0: np.ndarray) -> Problem:
+    """The NLP of a transcription; the dynamic one with its node-by-node derivatives."""
     nlp, lbg, ubg, _ = tr.nlp()
     lbx, ubx = tr.bounds()
-    return Problem(nlp, np.clip(x0, lbx, ubx), lbx, ubx, lbg, ubg)
+    return Problem(nlp, np.clip(x0, lbx, ubx), lbx, ubx, lbg, ubg, tr.derivatives() if tr.dynamic else None)
 
 
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
@@ -70,7 +71,7 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     plan = StepPlan(model, task)
     rough = Transcription.decision_vector(rough_posture(plan, task.discretization.control_points))
     tr = Transcription(model, task, dynamic=False, reference=rough)
-    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, "off", {})
+    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, {})
     problem = _problem(tr, rough)
     pulled = solve_casadi(Problem(penalty_problem(problem.nlp, problem.lbg, problem.ubg), problem.x0,
                                   problem.lbx, problem.ubx, np.zeros(0), np.zeros(0)), options, expand=True)
@@ -87,8 +88,8 @@ def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     tr = Transcription(model, task, dynamic=True)
     progress = None if quiet else live_line()
     report = solve(_problem(tr, guess.x), task.solver, progress)
-    if progress is not None:
-        sys.stderr.write("\n")
+    if progress is not None and sys.stderr.isatty():
+        sys.stderr.write("\n")  # end the live line
     return StudyResult(task, model, tr, report, guess, dense_check(tr, report.x), stair_penetration(tr, report.x))
 
 
@@ -96,13 +97,22 @@ def summary(result: StudyResult) -> dict:
     """The self-describing summary.json (DESIGN §5)."""
     tr, model, task, rep = result.transcription, result.model, result.task, result.report
     nlp_rows = tr.nlp()[1].size
+    weight = task.objective.smoothness
+    jerk = tr.smoothness(rep.x)
+    effort = rep.objective - weight * jerk
     return {
         "status": result.status,
         "solver": task.solver.name,
         "solver_status": rep.status,
         "check_ok": result.check_ok,
-        "objective": rep.objective * tr.objective_scale(),
+        "objective": effort * tr.objective_scale(),
         "objective_unit": "N^2 m^2 s (integral over one step of the sum of squared joint torques)",
+        "objective_terms": {
+            "effort": {"value": effort, "unit": "(1/T) ∫ Σ (τ_i / body mass)² dt, (N·m/kg)²"},
+            "smoothness": {"value": jerk, "weight": weight,
+                           "unit": "(1/T) ∫ Σ (T³ d³q_i/dt³)² dt over the joint DOFs, rad²"},
+            "minimized": rep.objective,
+        },
         "iterations": rep.iterations,
         "solve_time_s": rep.seconds,
         "first_guess": {"solver_status": result.first_guess.status, "iterations": result.first_guess.iterations,

@@ -1,4 +1,5 @@
-"""The NLP's exact first derivatives against central finite differences (reduced size)."""
+"""The NLP's exact derivatives, as the solver gets them (node by node, :mod:`predyn.optim.derivatives`),
+against central finite differences (reduced size)."""
 
 from __future__ import annotations
 
@@ -7,33 +8,61 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from predyn.model.io import load_model
 from predyn.optim.guess import rough_posture
 from predyn.optim.transcription import Transcription
-from predyn.task.config import Discretization, read_task
+from predyn.task.config import Discretization, Objective, read_task
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+H = 1e-6
 
 
-def test_objective_gradient_and_constraint_jacobian_match_finite_differences():
+@pytest.fixture(scope="module")
+def setup():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 5, 4))
+    task = dataclasses.replace(task, discretization=Discretization(6, 5, 4, 2), objective=Objective(1e-4))
     tr = Transcription(load_model(), task, dynamic=True)
-    nlp, _, _, _ = tr.nlp()
-    x = nlp["x"]
-    f = ca.Function("f", [x], [nlp["f"], nlp["g"]])
-    d = ca.Function("d", [x], [ca.gradient(nlp["f"], x), ca.jacobian(nlp["g"], x)])
+    nlp, lbg, _, _ = tr.nlp()
     rng = np.random.default_rng(5)
     x0 = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl)) + rng.normal(0, 0.02, tr.n_x)
-    grad, jac = (np.asarray(ca.densify(v)) for v in d(x0))
-    h = 1e-6
-    cols = rng.choice(tr.n_x, 40, replace=False)
-    for j in cols:
+    return tr, nlp, tr.derivatives(), x0, rng
+
+
+def test_objective_gradient_and_constraint_jacobian_match_finite_differences(setup):
+    tr, nlp, d, x0, rng = setup
+    f = ca.Function("f", [nlp["x"]], [nlp["f"], nlp["g"]])
+    f0, grad = (np.asarray(v).ravel() for v in d["grad_f"](x0, []))
+    g0, jac = d["jac_g"](x0, [])
+    jac = np.asarray(ca.densify(jac))
+    assert np.allclose(f0, np.asarray(f(x0)[0]).ravel(), rtol=1e-12)
+    assert np.allclose(np.asarray(g0).ravel(), np.asarray(f(x0)[1]).ravel(), rtol=1e-12, atol=1e-12)
+    for j in rng.choice(tr.n_x, 40, replace=False):
         e = np.zeros(tr.n_x)
-        e[j] = h
+        e[j] = H
         fp, gp = (np.asarray(v).ravel() for v in f(x0 + e))
         fm, gm = (np.asarray(v).ravel() for v in f(x0 - e))
-        assert abs((fp - fm)[0] / (2 * h) - grad.ravel()[j]) <= 1e-5 * max(1.0, abs(grad.ravel()[j]))
-        fd = (gp - gm) / (2 * h)
+        assert abs((fp - fm)[0] / (2 * H) - grad[j]) <= 1e-5 * max(1.0, abs(grad[j]))
+        fd = (gp - gm) / (2 * H)
         assert np.max(np.abs(fd - jac[:, j]) / np.maximum(1.0, np.abs(jac[:, j]))) <= 1e-5
+
+
+def test_lagrangian_hessian_matches_finite_differences_of_its_gradient(setup):
+    tr, nlp, d, x0, rng = setup
+    n_g = nlp["g"].numel()
+    lam_f, lam_g = 0.7, rng.normal(size=n_g)
+
+    def grad_lagrangian(x):
+        grad = np.asarray(d["grad_f"](x, [])[1]).ravel()
+        jac = np.asarray(ca.densify(d["jac_g"](x, [])[1]))
+        return lam_f * grad + jac.T @ lam_g
+
+    upper = np.asarray(ca.densify(d["hess_lag"](x0, [], lam_f, lam_g)))
+    assert np.allclose(upper, np.triu(upper))
+    hess = upper + upper.T - np.diag(np.diag(upper))
+    for j in rng.choice(tr.n_x, 25, replace=False):
+        e = np.zeros(tr.n_x)
+        e[j] = H
+        fd = (grad_lagrangian(x0 + e) - grad_lagrangian(x0 - e)) / (2 * H)
+        assert np.max(np.abs(fd - hess[:, j]) / np.maximum(1.0, np.abs(hess[:, j]))) <= 1e-4

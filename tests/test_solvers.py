@@ -17,7 +17,7 @@ def _rosenbrock_on_a_disc() -> Problem:
 
 
 def _options(**kw) -> SolverOptions:
-    base = dict(name="ipopt", max_iterations=200, tolerance=1e-8, hessian="exact", max_time_s=60.0, compile="off",
+    base = dict(name="ipopt", max_iterations=200, tolerance=1e-8, hessian="exact", max_time_s=60.0,
                 options={}, start_iterations=0)
     base.update(kw)
     return SolverOptions(**base)

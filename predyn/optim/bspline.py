@@ -69,7 +69,7 @@ def _derivative_weights(u: np.ndarray, degree: int, n_funcs: int) -> np.ndarray:
 
 def basis(times: np.ndarray, n_ctrl: int, duration: float, derivative: int = 0,
           pinned: float | None = None) -> np.ndarray:
-    """(len(times), n_ctrl) values of the basis functions or of their time derivatives (0–2)."""
+    """(len(times), n_ctrl) values of the basis functions or of their time derivatives (0–3)."""
     u = knots(n_ctrl, duration, pinned)
     out = []
     for t in np.atleast_1d(np.asarray(times, dtype=float)):

@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from predyn.dynamics.kinematics import link_poses, point_position
+from predyn.errors import InputError
 from predyn.optim.plan import AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD, StepPlan
 from predyn.optim.root import N_GLOBAL
 from predyn.optim.terms.linear import control_point_bounds, mirror_matrix
@@ -33,8 +34,8 @@ _UPRIGHT_WEIGHT = 10.0
 def strike_posture(plan: StepPlan) -> np.ndarray:
     """Joint values (n_joint,) at the left foot strike: both feet on their targets (the
     trailing one flat), pelvis upright and midway between the feet, near :data:`_NOMINAL`.
-    A small inverse-kinematics solve (IPOPT, exact Hessian); its status is not reported,
-    the kinematic problem that starts from it reports its own."""
+    A small inverse-kinematics solve (IPOPT, exact Hessian); when it fails, the model
+    cannot stand on these stairs and the task is refused (InputError)."""
     model, n_joint = plan.model, plan.root.n_joint
     j = ca.SX.sym("j", n_joint)
     zeros = ca.SX.zeros(n_joint)
@@ -55,6 +56,11 @@ def strike_posture(plan: StepPlan) -> np.ndarray:
                        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
     lo, hi = (b[0, N_GLOBAL:] for b in control_point_bounds(model, 1))
     sol = solver(x0=nominal[N_GLOBAL:], lbg=0.0, ubg=0.0, lbx=lo, ubx=hi)
+    status = solver.stats()["return_status"]
+    if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        raise InputError(plan.task.source, "stairs",
+                         f"the model cannot stand with its feet on treads {LEAD_TREAD} and {TRAIL_TREAD} within its "
+                         f"joint limits (inverse kinematics: {status}); change step_length, step_height or toe_setback")
     return np.asarray(sol["x"]).ravel()
 
 

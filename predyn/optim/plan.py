@@ -25,6 +25,7 @@ from predyn.task.stairs import Cylinder, StairGeometry, foot_targets, geometry, 
 
 LEAD, TRAIL = "l", "r"
 LEAD_TREAD, TRAIL_TREAD, STRIKE_TREAD = 1, 0, 2
+ROOT_FOOT = LEAD  # the foot whose toe segment is the stance root (StepPlan.root): its contact holds by construction
 # minimal point coordinates that hold a foot: the ball line fixed (5), the toes flat (1), the heel down (1)
 FOREFOOT_CONTACT = (("ball_medial", "xyz"), ("ball_lateral", "xz"), ("toe", "z"))
 HEEL_CONTACT = (("heel", "z"),)
@@ -110,10 +111,10 @@ class StepPlan:
     @cached_property
     def root(self) -> StanceRoot:
         """The leading foot's toe segment, flat on its target for the whole step, as the root."""
-        toe = next(fp for fp in self.model.foot_points if fp.name == f"toe_{LEAD}")
+        toe = next(fp for fp in self.model.foot_points if fp.name == f"toe_{ROOT_FOOT}")
         q = standing_q(self.model)
         pose = np.array(link_poses(self.model, q)[self.model.index(toe.link)], dtype=float)
-        pose[:3, 3] += self.target(LEAD, LEAD_TREAD)[toe.name] - point_position(pose, toe.offset).ravel()
+        pose[:3, 3] += self.target(ROOT_FOOT, LEAD_TREAD)[toe.name] - point_position(pose, toe.offset).ravel()
         return StanceRoot(self.model, toe.link, pose)
 
     def foot_link(self, foot: str) -> str:

@@ -46,6 +46,7 @@ class Problem:
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
+    derivatives: dict[str, ca.Function] | None = None  # nlpsol's grad_f, jac_g, hess_lag; None: CasADi's AD
 
 
 class _IterationCallback(ca.Callback):
@@ -149,6 +150,8 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
     opts = _casadi_options(options)
     opts["expand"] = expand
+    if problem.derivatives is not None:
+        opts.update(problem.derivatives)
     callback = None
     if progress is not None:
         callback = _IterationCallback(problem.x0.size, problem.lbg.size, problem.lbg, problem.ubg, progress, counted)
@@ -228,11 +231,19 @@ def solve(problem: Problem, options: SolverOptions, progress: Progress | None = 
     return solve_casadi(problem, options, progress)
 
 
-def live_line(stream=sys.stderr) -> Progress:
-    """A progress reporter that rewrites one terminal line."""
+def live_line(stream=sys.stderr, every: int = 25) -> Progress:
+    """A progress reporter: on a terminal it rewrites one line; into a file or pipe it
+    writes a line every ``every`` iterations (a log stays readable)."""
+    terminal = stream.isatty()
 
     def report(iteration: int, objective: float, infeasibility: float) -> None:
-        stream.write(f"\r  iter {iteration:5d}  objective {objective:11.5e}  infeasibility {infeasibility:9.2e}")
+        text = f"  iter {iteration:5d}  objective {objective:11.5e}  infeasibility {infeasibility:9.2e}"
+        if terminal:
+            stream.write("\r" + text)
+        elif iteration % every == 0:
+            stream.write(text + "\n")
+        else:
+            return
         stream.flush()
 
     return report

@@ -18,10 +18,10 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from predyn.codegen import compile_function
 from predyn.model.schema import Model
 from predyn.optim import terms
 from predyn.optim.bspline import basis, breakpoints, pinned_index
+from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives, derivative_functions
 from predyn.optim.node import NodeBuilder, Row
 from predyn.optim.plan import StepPlan
 from predyn.optim.root import N_GLOBAL
@@ -32,7 +32,6 @@ KINDS = ("start", "ds", "ss", "strike")
 DYNAMIC_TERMS = frozenset({"torque_limits", "zmp"})
 UPPER_BODY = ("spine", "arm_r", "arm_l", "head")
 POSTURE_WEIGHT = 1000.0  # first-guess problem: weight of staying near the rough posture
-COMPILE_FLAGS = {"off": None, "fast": ("-O0",), "optimized": ("-O1",)}  # gcc time vs run time
 
 
 @dataclass(frozen=True)
@@ -135,12 +134,14 @@ class Transcription:
 
     @cached_property
     def functions(self) -> dict[str, tuple[ca.Function, ca.Function]]:
-        """Per node kind: (NLP function, check function); compiled to C when the task asks."""
-        out = {k: b.function(f"node_{k}") for k, b in self.builders.items()}
-        flags = COMPILE_FLAGS.get(self.task.solver.compile)
-        if flags is None or not self.dynamic:
-            return out
-        return {k: (compile_function(nlp, flags=flags, jacobian=True), check) for k, (nlp, check) in out.items()}
+        """Per node kind: (NLP function, check function) of (q, q̇, q̈, share)."""
+        return {k: b.function(f"node_{k}") for k, b in self.builders.items()}
+
+    @cached_property
+    def node_derivatives(self) -> dict[str, NodeKindDerivatives]:
+        """Per node kind: its NLP function through the stance root, of the joint state z = (j, j̇, j̈)."""
+        root = self.plan.root.function
+        return {k: NodeKindDerivatives(f"node_{k}", fn, root, self.n_joint) for k, (fn, _) in self.functions.items()}
 
     @cached_property
     def reaction_functions(self) -> dict[str, ca.Function]:
@@ -173,41 +174,77 @@ class Transcription:
     # -- the NLP -----------------------------------------------------------------------
     def nlp(self) -> tuple[dict, np.ndarray, np.ndarray, list[RowInfo]]:
         """({x, f, g} in MX, lbg, ubg, what each row of g is); built once per transcription."""
-        return self._nlp
+        return self._nlp[:4]
+
+    def derivatives(self) -> dict[str, ca.Function]:
+        """nlpsol's ``grad_f``, ``jac_g`` and ``hess_lag`` of :meth:`nlp`, node by node
+        (:mod:`predyn.optim.derivatives`)."""
+        x, blocks, f_rest, g_rest = self._nlp[4]
+        return derivative_functions(x, blocks, f_rest, g_rest)
+
+    def _block(self, kind: str) -> tuple[NodeBlock, list[tuple[int, Row]]]:
+        """The nodes of one kind and the (node, row) of each of their rows that enters g."""
+        idx = self.nodes_of(kind)
+        rows = self.builders[kind].rows
+        picks = [(col * len(rows) + r, k, rows[r]) for col, k in enumerate(idx) for r in range(len(rows))
+                 if rows[r].nlp and not (rows[r].between_only and k in self.contact_nodes)]
+        times = self.times[idx]
+        block = NodeBlock(self.node_derivatives[kind], np.array([self.basis(times, d) for d in range(3)]),
+                          np.array([self.plan.trailing_share(t) for t in times]), self.quadrature[idx],
+                          [i for i, _, _ in picks], len(rows))
+        return block, [(k, row) for _, k, row in picks]
 
     @cached_property
-    def _nlp(self) -> tuple[dict, np.ndarray, np.ndarray, list[RowInfo]]:
+    def _nlp(self) -> tuple:
         x = ca.MX.sym("x", self.n_x)
         p = ca.reshape(x, self.n_ctrl, self.n_joint)
-        mats = [ca.sparsify(ca.DM(self.basis(self.times, d))) for d in range(3)]
-        q, qd, qdd = self.plan.root.function.map(len(self.times))(*[(m @ p).T for m in mats])
-        shares = ca.DM([self.plan.trailing_share(t) for t in self.times]).T
-        g, lbg, ubg, info = [], [], [], []
-        f = 0
-        for kind, (fn, _) in self.functions.items():
-            idx = self.nodes_of(kind)
-            rows = self.builders[kind].rows
-            mapped = fn.map(len(idx), "thread", 2) if len(idx) > 1 else fn
-            gk, fk = mapped(q[:, idx], qd[:, idx], qdd[:, idx], shares[:, idx])
-            f = f + ca.mtimes(fk, ca.DM(self.quadrature[idx]))
-            picks = [(col * len(rows) + r, k, rows[r]) for col, k in enumerate(idx) for r in range(len(rows))
-                     if rows[r].nlp and not (rows[r].between_only and k in self.contact_nodes)]
-            if picks:
-                g.append(ca.vec(gk)[[i for i, _, _ in picks]])
-                for _, k, row in picks:
-                    loose = row.term == "stance_contact" and k not in self.contact_nodes
-                    band = self.task.all_terms["stance_contact"]["tolerance"] if loose else 0.0
-                    lbg.append(row.lower - band)
-                    ubg.append(row.upper + band)
-                    info.append(RowInfo(row.term, row.label, float(self.times[k])))
+        g, lbg, ubg, info, blocks = [], [], [], [], []
+        f = ca.MX(0)
+        for kind in self.builders:
+            block, rows = self._block(kind)
+            gk, fk = block.values(x)
+            blocks.append(block)
+            g.append(gk)
+            f = f + fk
+            for k, row in rows:
+                loose = row.term == "stance_contact" and k not in self.contact_nodes
+                band = self.task.all_terms["stance_contact"]["tolerance"] if loose else 0.0
+                lbg.append(row.lower - band)
+                ubg.append(row.upper + band)
+                info.append(RowInfo(row.term, row.label, float(self.times[k])))
+        f_rest, g_rest = ca.MX(0), []
         if not self.dynamic and self.reference is not None:
-            f = f + self._posture_cost(q)
-        for label, expr, lo, hi in self._linear_rows(p, q, qd):
-            g.append(expr)
+            f_rest = self._posture_cost(self._states(p, self.times)[0])
+        if self.dynamic and self.task.objective.smoothness > 0:
+            w = ca.sparsify(ca.DM(self.jerk_matrix()))
+            f_rest = self.task.objective.smoothness * ca.sumsqr(w @ p)
+        q_ends, qd_ends, _ = self._states(p, np.array([0.0, self.plan.step_time]))
+        for label, expr, lo, hi in self._linear_rows(p, q_ends, qd_ends):
+            g_rest.append(expr)
             lbg += [lo] * expr.numel()
             ubg += [hi] * expr.numel()
             info += [RowInfo(label.split(":")[0], f"{label}[{i}]", None) for i in range(expr.numel())]
-        return {"x": x, "f": f, "g": ca.vertcat(*g)}, np.array(lbg), np.array(ubg), info
+        g_rest = ca.vertcat(*g_rest) if g_rest else ca.MX(0, 1)
+        nlp = {"x": x, "f": f + f_rest, "g": ca.vertcat(*g, g_rest)}
+        return nlp, np.array(lbg), np.array(ubg), info, (x, blocks, f_rest, g_rest)
+
+    def _states(self, p: ca.MX, times: np.ndarray) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """q, q̇, q̈ (n_dof × len(times)) of the control points through the stance root."""
+        mats = [ca.sparsify(ca.DM(self.basis(times, d))) for d in range(3)]
+        return self.plan.root.function.map(len(times))(*[(m @ p).T for m in mats])
+
+    def jerk_matrix(self) -> np.ndarray:
+        """W (n_spans, n_ctrl) with ‖W P‖² = (1/T) ∫ Σ_i (T³ d³q_i/dt³)² dt over the joint DOFs:
+        the jerk of a cubic B-spline is constant on each knot span, so the integral is exact."""
+        u = breakpoints(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
+        t = self.plan.step_time
+        span = np.diff(u)
+        jerk = self.basis(0.5 * (u[:-1] + u[1:]), 3) * t**3
+        return np.sqrt(span / t)[:, None] * jerk
+
+    def smoothness(self, x: np.ndarray) -> float:
+        """The dimensionless jerk measure of :meth:`jerk_matrix` of a decision vector."""
+        return float(np.sum((self.jerk_matrix() @ self.control_points(x)) ** 2))
 
     def _posture_cost(self, q: ca.MX) -> ca.MX:
         """Σ_k w_k ‖q_k − q_ref,k‖² over the DOFs other than the hip point's advance (rad², m²)."""
@@ -217,7 +254,7 @@ class Transcription:
         return POSTURE_WEIGHT * ca.sum1(diff**2) @ ca.DM(self.quadrature)
 
     def _linear_rows(self, p: ca.MX, q: ca.MX, qd: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
-        """Symmetry of the end states (q, q̇ of the nodes, n_dof × N) and arm–leg coupling."""
+        """Symmetry of the end states (q, q̇ at t = 0 and T, n_dof × 2) and arm–leg coupling."""
         out = []
         t_end = self.plan.step_time
         if "symmetry" in self.enabled:

@@ -16,9 +16,9 @@ from predyn.tomlcheck import Table, load_toml
 
 SOLVERS = ("ipopt", "sqpmethod", "snopt")
 HESSIANS = ("limited-memory", "exact")
-COMPILE_MODES = ("off", "fast", "optimized")
 RISER = (0.05, 0.30)  # m, what a person can climb step by step
 TREAD = (0.15, 0.50)
+DEFAULT_SMOOTHNESS = 1e-5  # weight of the jerk regularization (see Objective)
 
 # term name → its parameters and their defaults (units in the README's term table)
 TERM_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -59,7 +59,6 @@ class SolverOptions:
     tolerance: float
     hessian: str
     max_time_s: float
-    compile: str  # "off" | "fast" | "optimized": node functions and derivatives as C (cached)
     options: dict[str, Any]
     start_iterations: int = 0  # IPOPT, exact Hessian: limited-memory iterations first, then warm-started exact
 
@@ -73,6 +72,14 @@ class Discretization:
 
 
 @dataclass(frozen=True)
+class Objective:
+    """What the solver minimizes: the seed's dynamic effort plus ``smoothness`` × the
+    dimensionless jerk of the joint profiles (0 switches it off)."""
+
+    smoothness: float = 0.0
+
+
+@dataclass(frozen=True)
 class StairTask:
     source: str
     model_file: str | None
@@ -83,6 +90,7 @@ class StairTask:
     terms: dict[str, dict[str, Any]]  # enabled terms only, with their parameters
     all_terms: dict[str, dict[str, Any]]  # every term's parameters, enabled or not
     raw: dict[str, Any] = field(repr=False)
+    objective: Objective = Objective()
 
     def term(self, name: str) -> dict[str, Any] | None:
         """Parameters of an enabled term, or None when it is switched off."""
@@ -147,7 +155,6 @@ def read_task(path: str | Path) -> StairTask:
         tolerance=so.number("tolerance", 1e-6, positive=True),
         hessian=so.string("hessian", "limited-memory", choices=HESSIANS),
         max_time_s=so.number("max_time_s", 1800.0, positive=True),
-        compile=so.string("compile", "off", choices=COMPILE_MODES),
         options=dict(options),
         start_iterations=so.integer("start_iterations", 0, low=0),
     )
@@ -162,9 +169,13 @@ def read_task(path: str | Path) -> StairTask:
     )
     di.done()
 
+    ob = root.table("objective", {})
+    objective = Objective(smoothness=ob.number("smoothness", DEFAULT_SMOOTHNESS, low=0.0, high=1.0))
+    ob.done()
+
     terms, all_terms = _terms(root.table("terms", {}))
     loads = root.raw("loads", [])
     if loads:
         raise InputError(source, "loads", "carried loads are not supported by this version; remove the key")
     root.done()
-    return StairTask(source, model_file, stairs, motion, solver, disc, terms, all_terms, data)
+    return StairTask(source, model_file, stairs, motion, solver, disc, terms, all_terms, data, objective)

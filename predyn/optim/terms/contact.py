@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from predyn.optim.node import NodeBuilder
-from predyn.optim.plan import (AXES, FOREFOOT_CONTACT, FOREFOOT_REST, HEEL_CONTACT, LEAD, LEAD_TREAD, SOLE, STRIKE_TREAD, TRAIL,
-                               TRAIL_TREAD, StepPlan)
+from predyn.optim.plan import (AXES, FOREFOOT_CONTACT, FOREFOOT_REST, HEEL_CONTACT, LEAD, LEAD_TREAD, ROOT_FOOT,
+                               SOLE, STRIKE_TREAD, TRAIL, TRAIL_TREAD, StepPlan)
 
 
 def contact_sets(kind: str) -> list[tuple[str, int, bool, str]]:
@@ -38,7 +38,7 @@ def add_contacts(b: NodeBuilder, plan: StepPlan) -> None:
     """Equalities that hold each foot in contact at its target (m)."""
     for foot, tread, flat, term in contact_sets(b.kind):
         target = plan.target(foot, tread)
-        nlp = foot != LEAD and not (b.symmetric and implied_by_symmetry(b.kind, foot))
+        nlp = foot != ROOT_FOOT and not (b.symmetric and implied_by_symmetry(b.kind, foot))
         for point, axes in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ()):
             name = f"{point}_{foot}"
             p = b.point(name)
@@ -82,6 +82,6 @@ def add_ground_penetration(b: NodeBuilder, plan: StepPlan, params: dict) -> None
         for point in SOLE:
             name = f"{point}_{foot}"
             fixed = name in held or flat or _fixed_by_contact(point, foot, held)
-            rooted = foot == LEAD and (flat or not point.startswith("heel"))  # only a lifted heel moves
+            rooted = foot == ROOT_FOOT and (flat or not point.startswith("heel"))  # only a lifted heel moves
             b.add("ground_penetration", name, b.point(name)[2] - z, 0.0, np.inf, margin=params["margin"], unit="m",
                   nlp=not (rooted or (b.symmetric and implied_by_symmetry(b.kind, foot))), between_only=fixed)

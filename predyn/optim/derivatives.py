@@ -1,0 +1,153 @@
+"""Exact first and second derivatives of the NLP, node by node.
+
+Each node kind's rows g_k and effort integrand f_k are one SX function of the joint state
+z_k = (j, j̇, j̈) (3 × 49) at the node, through the stance root, and of the load share.
+The decision vector enters linearly: z_k = A_k x (rows of the B-spline basis matrices).
+So, exactly,
+
+    ∂g_k/∂x = J_k A_k,     ∇²ₓ(σ f + λᵀ g) = Σ_k A_kᵀ H_k A_k,
+
+with J_k = ∂g_k/∂z and H_k = ∇²_z(σ w_k f_k + λ_kᵀ g_k) symbolic SX functions of one
+node, mapped over the nodes of their kind. Letting CasADi differentiate the whole NLP
+graph instead costs one sweep through every node per colour of the Jacobian or Hessian
+(≈ 250 colours here): ≈ 10× slower for the Jacobian and the Hessian (README, "Speed").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+N_PARTS = 3  # j, j̇, j̈
+
+
+class NodeKindDerivatives:
+    """SX functions of one node kind, of (z (3·n_joint,), share): a node function of
+    (q, q̇, q̈, share) composed with the stance root, and its derivatives (built on first use)."""
+
+    def __init__(self, name: str, node: ca.Function, root: ca.Function, n_joint: int) -> None:
+        self.name = name
+        self.z = ca.SX.sym("z", N_PARTS * n_joint)
+        self.share = ca.SX.sym("share")
+        q, qd, qdd = root(self.z[:n_joint], self.z[n_joint:2 * n_joint], self.z[2 * n_joint:])
+        self.g, self.f = node(q, qd, qdd, self.share)
+        self.value = ca.Function(f"{name}_z", [self.z, self.share], [self.g, self.f])  # → (g (rows,), f)
+
+    @cached_property
+    def jacobian(self) -> ca.Function:
+        """→ ∂g/∂z (rows × 3·n_joint)."""
+        return ca.Function(f"{self.name}_jac", [self.z, self.share], [ca.jacobian(self.g, self.z)])
+
+    @cached_property
+    def gradient(self) -> ca.Function:
+        """→ ∂f/∂z (1 × 3·n_joint), by reverse mode."""
+        return ca.Function(f"{self.name}_grad", [self.z, self.share], [ca.gradient(self.f, self.z).T])
+
+    @cached_property
+    def hessian(self) -> ca.Function:
+        """(z, share, λ (rows,), σ) → ∇²_z (σ f + λᵀ g) (3·n_joint square)."""
+        lam = ca.SX.sym("lam", self.g.numel())
+        sigma = ca.SX.sym("sigma")
+        hess = ca.hessian(sigma * self.f + ca.dot(lam, self.g), self.z)[0]
+        return ca.Function(f"{self.name}_hess", [self.z, self.share, lam, sigma], [hess])
+
+
+@dataclass
+class NodeBlock:
+    """The nodes of one kind inside the NLP: which rows of theirs enter g, and how z depends on x.
+
+    ``picks`` index vec(G) of the (rows × nodes) output, column by column; ``weights`` are
+    the quadrature weights of the effort integrand; ``basis`` the (3, nodes, n_ctrl) rows of
+    the B-spline basis and its derivatives at these nodes.
+    """
+
+    derivatives: NodeKindDerivatives
+    basis: np.ndarray
+    shares: np.ndarray
+    weights: np.ndarray
+    picks: list[int]
+    n_rows: int
+    threads: int = 2
+
+    @property
+    def n_nodes(self) -> int:
+        return self.basis.shape[1]
+
+    def _map(self, fn: ca.Function) -> ca.Function:
+        return fn.map(self.n_nodes, "thread", self.threads) if self.n_nodes > 1 else fn
+
+    @cached_property
+    def selector(self) -> ca.DM:
+        """A (3·n_joint·nodes × n_joint·n_ctrl): z of node c, part d, DOF i is row c·3·n_joint + d·n_joint + i;
+        x is vec(P), P (n_ctrl, n_joint)."""
+        parts, nodes, n_ctrl = self.basis.shape
+        n_joint = self.derivatives.value.size1_in(0) // parts
+        rows, cols, vals = [], [], []
+        for c in range(nodes):
+            for d in range(parts):
+                nz = np.flatnonzero(self.basis[d, c])
+                for i in range(n_joint):
+                    rows += [c * parts * n_joint + d * n_joint + i] * len(nz)
+                    cols += [i * n_ctrl + m for m in nz]
+                    vals += [self.basis[d, c, m] for m in nz]
+        return ca.DM.triplet(rows, cols, ca.DM(vals), parts * n_joint * nodes, n_joint * n_ctrl)
+
+    def states(self, x: ca.MX) -> ca.MX:
+        """Z (3·n_joint × nodes)."""
+        return ca.reshape(ca.mtimes(self.selector, x), -1, self.n_nodes)
+
+    def values(self, x: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """(picked rows, Σ weights · f) of these nodes."""
+        g, f = self._map(self.derivatives.value)(self.states(x), ca.DM(self.shares).T)
+        return ca.vec(g)[self.picks], ca.mtimes(f, ca.DM(self.weights))
+
+    def jacobian(self, x: ca.MX) -> ca.MX:
+        """∂(picked rows)/∂x."""
+        jg = self._map(self.derivatives.jacobian)(self.states(x), ca.DM(self.shares).T)
+        width = jg.shape[1] // self.n_nodes
+        blocks = ca.diagcat(*ca.horzsplit(jg, width)) if self.n_nodes > 1 else jg
+        return ca.mtimes(blocks[self.picks, :], self.selector)
+
+    def gradient(self, x: ca.MX) -> ca.MX:
+        """∂(Σ weights · f)/∂x as a row."""
+        jf = self._map(self.derivatives.gradient)(self.states(x), ca.DM(self.shares).T)
+        weighted = jf * ca.DM(np.repeat(self.weights, jf.shape[1] // self.n_nodes)).T
+        return ca.mtimes(weighted, self.selector)
+
+    def hessian(self, x: ca.MX, lam: ca.MX, lam_f: ca.MX) -> ca.MX:
+        """Σ_k A_kᵀ ∇²_z(σ w_k f_k + λ_kᵀ g_k) A_k for multipliers ``lam`` of the picked rows."""
+        scatter = ca.DM.triplet(self.picks, list(range(len(self.picks))), ca.DM.ones(len(self.picks)),
+                                self.n_rows * self.n_nodes, len(self.picks))
+        lam_nodes = ca.reshape(ca.mtimes(scatter, lam), self.n_rows, self.n_nodes)
+        sigma = lam_f * ca.DM(self.weights).T
+        h = self._map(self.derivatives.hessian)(self.states(x), ca.DM(self.shares).T, lam_nodes, sigma)
+        width = h.shape[0]
+        blocks = ca.diagcat(*ca.horzsplit(h, width)) if self.n_nodes > 1 else h
+        return ca.mtimes([self.selector.T, blocks, self.selector])
+
+
+def derivative_functions(x: ca.MX, blocks: list[NodeBlock], f_rest: ca.MX, g_rest: ca.MX) -> dict[str, ca.Function]:
+    """nlpsol's ``grad_f``, ``jac_g`` and ``hess_lag`` for g = [node rows of each block; g_rest],
+    f = Σ block efforts + f_rest; ``f_rest`` and ``g_rest`` (small graphs in x: end states,
+    control points) are differentiated by CasADi."""
+    p = ca.MX.sym("p", 0)
+    values = [b.values(x) for b in blocks]
+    f = sum((v[1] for v in values), f_rest)
+    g = ca.vertcat(*[v[0] for v in values], g_rest)
+    grad = sum((b.gradient(x) for b in blocks), ca.jacobian(f_rest, x)).T
+    jac = ca.vertcat(*[b.jacobian(x) for b in blocks], ca.jacobian(g_rest, x))
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", g.numel())
+    sizes = np.cumsum([0] + [v[0].numel() for v in values])
+    hess = ca.hessian(lam_f * f_rest + ca.dot(lam_g[int(sizes[-1]):], g_rest), x)[0]
+    for b, lo, hi in zip(blocks, sizes[:-1], sizes[1:]):
+        hess = hess + b.hessian(x, lam_g[int(lo):int(hi)], lam_f)
+    return {
+        "grad_f": ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }

@@ -1,0 +1,63 @@
+"""The minimized objective: the seed's effort plus the jerk regularization, and the progress line."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from predyn.model.io import load_model
+from predyn.optim.solvers import live_line
+from predyn.optim.transcription import Transcription
+from predyn.task.config import Discretization, Objective, read_task
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+
+
+def transcription(weight: float) -> Transcription:
+    task = read_task(EXAMPLE)
+    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4), objective=Objective(weight))
+    return Transcription(load_model(), task, dynamic=True)
+
+
+def test_jerk_measure_is_the_exact_integral_of_squared_jerk():
+    tr = transcription(0.0)
+    x = np.random.default_rng(3).normal(size=tr.n_x)
+    t = tr.plan.step_time
+    fine = np.linspace(0.0, t, 200_001)
+    jerk = tr.basis(fine, 3) @ tr.control_points(x) * t**3  # piecewise constant
+    numeric = np.sum(0.5 * (jerk[1:] ** 2 + jerk[:-1] ** 2) * np.diff(fine)[:, None]) / t
+    assert tr.smoothness(x) == pytest.approx(numeric, rel=1e-3)
+    # equal control points: a constant profile, no jerk
+    p = np.full((tr.n_ctrl, tr.n_joint), 0.3)
+    assert tr.smoothness(tr.decision_vector(p)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_nlp_objective_adds_the_weighted_jerk():
+    plain, weighted = transcription(0.0), transcription(1e-3)
+    x = np.random.default_rng(4).normal(scale=0.05, size=plain.n_x)
+    f = [float(ca.Function("f", [tr.nlp()[0]["x"]], [tr.nlp()[0]["f"]])(x)) for tr in (plain, weighted)]
+    assert f[1] - f[0] == pytest.approx(1e-3 * plain.smoothness(x), rel=1e-9)
+
+
+def test_objective_weight_is_checked(tmp_path):
+    from predyn.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(EXAMPLE.read_text() + "\n[objective]\nsmoothness = -1\n")
+    assert main(["solve", str(bad), "--out", str(tmp_path / "run"), "--quiet"]) == 2
+    assert not (tmp_path / "run").exists()
+
+
+def test_progress_into_a_file_writes_whole_lines():
+    stream = io.StringIO()
+    report = live_line(stream, every=10)
+    for k in range(25):
+        report(k, 1.0 / (k + 1), 1e-3)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 3 and "\r" not in stream.getvalue()
+    assert lines[1].split()[:2] == ["iter", "10"]
