@@ -73,12 +73,20 @@ class Transcription:
 
     @cached_property
     def times(self) -> np.ndarray:
-        """Node times: uniform over the step, the end of double support (the lift-off), and
+        """Node times: uniform over the step, every knot of the B-splines (the lift-off is
+        one; the jerk of the profiles jumps there, so the dynamics turn sharpest there), and
         ``double_support_nodes`` more spread evenly inside double support, where the load
         passes from one foot to the other within a few tens of milliseconds."""
         disc = self.task.discretization
+        uniform = np.linspace(0.0, self.plan.step_time, disc.nodes)
+        for knot in breakpoints(self.n_ctrl, self.plan.step_time, self.plan.t_ds):
+            k = int(np.argmin(np.abs(uniform - knot)))
+            if abs(uniform[k] - knot) <= (uniform[1] - uniform[0]) / 3:  # a uniform node this close moves onto it
+                uniform[k] = knot
+            else:
+                uniform = np.append(uniform, knot)
         extra = np.linspace(0.0, self.plan.t_ds, disc.double_support_nodes + 2)
-        times = np.sort(np.concatenate([np.linspace(0.0, self.plan.step_time, disc.nodes), extra]))
+        times = np.sort(np.concatenate([uniform, extra]))
         return times[np.concatenate([[True], np.diff(times) > 1e-9])]
 
     def kind_at(self, t: float, first: bool = False) -> str:

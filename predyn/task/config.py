@@ -18,13 +18,13 @@ SOLVERS = ("ipopt", "sqpmethod", "snopt")
 HESSIANS = ("limited-memory", "exact")
 RISER = (0.05, 0.30)  # m, what a person can climb step by step
 TREAD = (0.15, 0.50)
-DEFAULT_SMOOTHNESS = 1e-5  # weight of the jerk regularization (see Objective)
+DEFAULT_SMOOTHNESS = 1e-7  # weight of the jerk regularization (see Objective)
 
 # term name → its parameters and their defaults (units in the README's term table)
 TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "joint_limits": {},
     "torque_limits": {"margin": 0.01},  # share of each limit kept free on the nodes
-    "zmp": {"margin": 0.005, "min_normal_force": 0.05},  # m inside the region; share of body weight
+    "zmp": {"margin": 0.02, "min_normal_force": 0.05},  # m inside the region on the nodes; share of body weight
     "soft_impact": {},
     "arm_leg_coupling": {"gain": 0.3},
     "symmetry": {},
