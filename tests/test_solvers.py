@@ -1,12 +1,14 @@
-"""The solver layer on a small NLP: statuses are the solver's own, and the two-phase IPOPT
-(limited-memory start, warm exact restart) adds up its phases honestly."""
+"""The solver layer on a small NLP: statuses are the solver's own, the two-phase IPOPT
+(limited-memory start, warm exact restart) adds up its phases honestly, and SNOPT (Drake)
+says what it says."""
 
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 
-from predyn.optim.solvers import Problem, solve_casadi
+from predyn.optim.solvers import Problem, solve, solve_casadi
 from predyn.task.config import SolverOptions
 
 
@@ -36,3 +38,14 @@ def test_two_phase_counts_both_phases_and_reports_the_last_status():
 def test_an_iteration_limit_is_not_reported_as_convergence():
     report = solve_casadi(_rosenbrock_on_a_disc(), _options(hessian="limited-memory", max_iterations=3))
     assert not report.converged and report.status == "Maximum_Iterations_Exceeded"
+
+
+def test_snopt_reports_its_own_status_and_major_iterations():
+    pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
+    seen: list[tuple] = []
+    report = solve(_rosenbrock_on_a_disc(), _options(name="snopt"), lambda *a: seen.append(a))
+    assert report.converged and report.status == "SNOPT info 1"
+    assert report.iterations > 5 and seen[-1][0] == report.iterations
+    assert abs(report.x @ report.x - 1.5) < 1e-7
+    limited = solve(_rosenbrock_on_a_disc(), _options(name="snopt", max_iterations=2))
+    assert not limited.converged and limited.status == "SNOPT info 32" and limited.iterations == 2

@@ -6,9 +6,12 @@ word; ``converged`` is True only when that solver says it converged.
 
 from __future__ import annotations
 
+import re
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Callable
 
 import casadi as ca
@@ -177,13 +180,18 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
 def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
     """SNOPT (the seed's solver) through Drake's MathematicalProgram, fed CasADi's exact derivatives."""
     try:
-        from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions as DrakeOptions
+        from pydrake.solvers import CommonSolverOption, MathematicalProgram, SnoptSolver
+        from pydrake.solvers import SolverOptions as DrakeOptions
     except ImportError:
         raise InputError("solver.name", "", "'snopt' needs Drake: install the optional extra "
                          "(uv sync --extra snopt, or pip install 'predyn[snopt]')") from None
     x_sym = problem.nlp["x"]
-    f_fun = ca.Function("f", [x_sym], [problem.nlp["f"], ca.gradient(problem.nlp["f"], x_sym)])
-    g_fun = ca.Function("g", [x_sym], [problem.nlp["g"], ca.jacobian(problem.nlp["g"], x_sym)])
+    if problem.derivatives is not None:  # the same derivative functions IPOPT gets
+        f_fun = ca.Function("f", [x_sym], problem.derivatives["grad_f"](x_sym, ca.MX(0, 1)))
+        g_fun = ca.Function("g", [x_sym], problem.derivatives["jac_g"](x_sym, ca.MX(0, 1)))
+    else:
+        f_fun = ca.Function("f", [x_sym], [problem.nlp["f"], ca.gradient(problem.nlp["f"], x_sym)])
+        g_fun = ca.Function("g", [x_sym], [problem.nlp["g"], ca.jacobian(problem.nlp["g"], x_sym)])
     prog = MathematicalProgram()
     x = prog.NewContinuousVariables(problem.x0.size, "x")
     from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
@@ -214,15 +222,25 @@ def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | N
     drake_opts.SetOption(solver.solver_id(), "Major iterations limit", options.max_iterations)
     drake_opts.SetOption(solver.solver_id(), "Major optimality tolerance", options.tolerance)
     drake_opts.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
-    for key, value in options.options.items():
-        drake_opts.SetOption(solver.solver_id(), key, value)
-    start = time.perf_counter()
-    result = solver.Solve(prog, problem.x0, drake_opts)
-    seconds = time.perf_counter() - start
-    details = result.get_solver_details()
-    info = int(details.info)
-    return SolverReport(np.asarray(result.GetSolution(x)), bool(result.is_success()), f"SNOPT info {info}",
-                        -1, float(f_fun(result.GetSolution(x))[0]), seconds)
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "snopt.out"  # SNOPT's own print file: where its iteration count is
+        drake_opts.SetOption(CommonSolverOption.kPrintFileName, str(log))
+        for key, value in options.options.items():
+            drake_opts.SetOption(solver.solver_id(), key, value)
+        start = time.perf_counter()
+        result = solver.Solve(prog, problem.x0, drake_opts)
+        seconds = time.perf_counter() - start
+        text = log.read_text(errors="replace") if log.exists() else ""
+    info = int(result.get_solver_details().info)
+    majors = re.findall(r"No\. of major iterations\s+(\d+)", text)
+    iterations = int(majors[-1]) if majors else 0
+    x_opt = np.asarray(result.GetSolution(x))
+    if progress is not None:  # SNOPT gives no per-iteration hook through Drake: one line at the end
+        g = np.asarray(g_fun(x_opt)[0]).ravel()
+        progress(iterations, float(f_fun(x_opt)[0]),
+                 float(np.max(np.maximum(problem.lbg - g, 0) + np.maximum(g - problem.ubg, 0), initial=0.0)))
+    # SNOPT info 1: optimality conditions satisfied (the only "converged")
+    return SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, float(f_fun(x_opt)[0]), seconds)
 
 
 def solve(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
