@@ -60,10 +60,10 @@ class StudyResult:
 
 
 def _problem(tr: Transcription, x0: np.ndarray) -> Problem:
-    """The NLP of a transcription; the dynamic one with its node-by-node derivatives."""
+    """The NLP of a transcription with its node-by-node derivatives."""
     nlp, lbg, ubg, _ = tr.nlp()
     lbx, ubx = tr.bounds()
-    return Problem(nlp, np.clip(x0, lbx, ubx), lbx, ubx, lbg, ubg, tr.derivatives() if tr.dynamic else None)
+    return Problem(nlp, np.clip(x0, lbx, ubx), lbx, ubx, lbg, ubg, tr.derivatives())
 
 
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
@@ -73,10 +73,9 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     tr = Transcription(model, task, dynamic=False, reference=rough)
     options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, {})
     problem = _problem(tr, rough)
-    pulled = solve_casadi(Problem(penalty_problem(problem.nlp, problem.lbg, problem.ubg), problem.x0,
-                                  problem.lbx, problem.ubx, np.zeros(0), np.zeros(0)), options, expand=True)
+    pulled = solve_casadi(penalty_problem(problem), options)
     problem.x0 = pulled.x
-    report = solve_casadi(problem, options, expand=True)
+    report = solve_casadi(problem, options)
     report.seconds += pulled.seconds
     report.iterations += pulled.iterations
     return report

@@ -20,6 +20,7 @@ from predyn.dynamics.kinematics import link_poses, point_position
 from predyn.errors import InputError
 from predyn.optim.plan import AXES, FOREFOOT_CONTACT, HEEL_CONTACT, LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD, StepPlan
 from predyn.optim.root import N_GLOBAL
+from predyn.optim.solvers import Problem
 from predyn.optim.terms.linear import control_point_bounds, mirror_matrix
 
 # nominal joint angles (rad) at the left foot strike: the leading leg bent with its heel up,
@@ -29,6 +30,7 @@ _NOMINAL = {"hip_flexion_l": 0.6, "knee_flexion_l": 0.9, "ankle_dorsiflexion_l":
 # extra flexion of the swinging leg at mid-swing (rad), so that its foot passes above the stairs
 _SWING_LIFT = {"hip_flexion": 0.7, "knee_flexion": 1.2, "ankle_dorsiflexion": 0.1}
 _UPRIGHT_WEIGHT = 10.0
+FOLLOW_OBJECTIVE = 1e-2  # weight of the problem's own objective inside its penalty problem
 
 
 def strike_posture(plan: StepPlan) -> np.ndarray:
@@ -77,10 +79,38 @@ def rough_posture(plan: StepPlan, n_ctrl: int) -> np.ndarray:
     return p
 
 
-def penalty_problem(nlp: dict, lbg: np.ndarray, ubg: np.ndarray, weight: float = 1e4) -> dict:
-    """The NLP with its constraints moved into the objective as weight × Σ violation²."""
-    g = nlp["g"]
-    lo = ca.DM(np.where(np.isfinite(lbg), lbg, -1e20))
-    hi = ca.DM(np.where(np.isfinite(ubg), ubg, 1e20))
-    violation = ca.fmax(lo - g, 0) + ca.fmax(g - hi, 0)
-    return {"x": nlp["x"], "f": weight * ca.sumsqr(violation) + 1e-2 * nlp["f"]}
+def penalty_problem(problem: Problem, weight: float = 1e4) -> Problem:
+    """The NLP with its constraints moved into the objective: weight × Σ violation² + 1e-2 f.
+
+    With node-by-node derivatives in ``problem``, the penalty's are built from them:
+    ∇ = Jᵀ(w φ'(g)) + 1e-2 ∇f and ∇² = Jᵀ diag(w φ''(g)) J + ∇²(1e-2 f + (w φ'(g))ᵀ g),
+    φ(g) the squared violation of a row.
+    """
+    x, g = problem.nlp["x"], problem.nlp["g"]
+    lo = ca.DM(np.where(np.isfinite(problem.lbg), problem.lbg, -1e20))
+    hi = ca.DM(np.where(np.isfinite(problem.ubg), problem.ubg, 1e20))
+
+    def parts(gv: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
+        below, above = ca.fmax(lo - gv, 0), ca.fmax(gv - hi, 0)
+        slope = 2 * weight * (above - below)
+        curvature = 2 * weight * ((gv < lo) + (gv > hi))
+        return weight * ca.sumsqr(below + above), slope, curvature
+
+    f = parts(g)[0] + FOLLOW_OBJECTIVE * problem.nlp["f"]
+    empty = np.zeros(0)
+    derivatives = None
+    if problem.derivatives is not None:
+        d, p = problem.derivatives, ca.MX.sym("p", 0)
+        f0, grad0 = d["grad_f"](x, p)
+        gv, jac = d["jac_g"](x, p)
+        pen, slope, curvature = parts(gv)
+        lam_f = ca.MX.sym("lam_f")
+        hess = ca.mtimes([jac.T, ca.diag(curvature), jac]) + d["hess_lag"](x, p, FOLLOW_OBJECTIVE, slope)
+        derivatives = {
+            "grad_f": ca.Function("grad_f", [x, p], [pen + FOLLOW_OBJECTIVE * f0, ca.mtimes(jac.T, slope)
+                                                     + FOLLOW_OBJECTIVE * grad0], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("jac_g", [x, p], [ca.MX(0, 1), ca.MX(0, x.numel())], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("hess_lag", [x, p, lam_f, ca.MX.sym("lam_g", 0)], [lam_f * ca.triu(hess)],
+                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        }
+    return Problem({"x": x, "f": f}, problem.x0, problem.lbx, problem.ubx, empty, empty, derivatives)

@@ -122,8 +122,7 @@ def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
     return opts
 
 
-def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | None = None,
-                 expand: bool = False) -> SolverReport:
+def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
     """IPOPT or sqpmethod on the problem; the status is the solver's return status.
 
     IPOPT with an exact Hessian and ``start_iterations`` > 0 runs that many cheap
@@ -131,28 +130,27 @@ def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | 
     the exact Hessian; the report adds both phases up and carries the last one's status.
     """
     if options.name == "ipopt" and options.hessian == "exact" and options.start_iterations > 0:
-        return _two_phase(problem, options, progress, expand)
-    return _solve_once(problem, options, progress, expand)
+        return _two_phase(problem, options, progress)
+    return _solve_once(problem, options, progress)
 
 
-def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | None, expand: bool) -> SolverReport:
+def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | None) -> SolverReport:
     start = replace(options, hessian="limited-memory", max_iterations=options.start_iterations)
-    first = _solve_once(problem, start, progress, expand)
+    first = _solve_once(problem, start, progress)
     if first.converged:
         return first
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
                    max_iterations=max(options.max_iterations - first.iterations, 1),
                    options={**WARM_START, **options.options})
-    second = _solve_once(replace(problem, x0=first.x), rest, progress, expand, first.multipliers, first.iterations)
+    second = _solve_once(replace(problem, x0=first.x), rest, progress, first.multipliers, first.iterations)
     second.iterations += first.iterations
     second.seconds += first.seconds
     return second
 
 
-def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None, expand: bool,
+def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
     opts = _casadi_options(options)
-    opts["expand"] = expand
     if problem.derivatives is not None:
         opts.update(problem.derivatives)
     callback = None
