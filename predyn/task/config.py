@@ -23,7 +23,7 @@ DEFAULT_SMOOTHNESS = 1e-7  # weight of the jerk regularization (see Objective)
 # term name → its parameters and their defaults (units in the README's term table)
 TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "joint_limits": {},
-    "torque_limits": {"margin": 0.01},  # share of each limit kept free on the nodes
+    "torque_limits": {"margin": 0.03},  # share of each limit kept free on the nodes
     "zmp": {"margin": 0.02, "min_normal_force": 0.05},  # m inside the region on the nodes; share of body weight
     "soft_impact": {},
     "arm_leg_coupling": {"gain": 0.3},
