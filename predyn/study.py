@@ -15,7 +15,7 @@ import shutil
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -87,9 +87,35 @@ def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     tr = Transcription(model, task, dynamic=True)
     progress = None if quiet else live_line()
     report = solve(_problem(tr, guess.x), task.solver, progress)
+    tr, report, checks = refine(tr, report, progress)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
-    return StudyResult(task, model, tr, report, guess, dense_check(tr, report.x), stair_penetration(tr, report.x))
+    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x))
+
+
+def refine(tr: Transcription, report: SolverReport, progress=None
+           ) -> tuple[Transcription, SolverReport, dict[str, TermCheck]]:
+    """Up to ``discretization.refine`` rounds after a converged solve: where the dense check
+    finds an enabled term violated between the nodes, that time becomes a node and the
+    problem is solved again from the solution (exact or limited-memory Hessian as asked,
+    from a small barrier parameter). The report adds up every round."""
+    task = tr.task
+    checks = dense_check(tr, report.x)
+    for _ in range(task.discretization.refine):
+        late = sorted({c.time for c in checks.values() if c.enabled and not c.ok and c.time is not None
+                       and np.min(np.abs(tr.times - c.time)) > 1e-9})
+        left = task.solver.max_time_s - report.seconds
+        if not report.converged or not late or left <= 0:
+            break
+        tr = Transcription(tr.model, task, dynamic=True, added_times=tr.added_times + tuple(late))
+        options = replace(task.solver, start_iterations=0, max_time_s=left,
+                          options={"mu_init": 1e-4, **task.solver.options})
+        again = solve(_problem(tr, report.x), options, progress)
+        again.iterations += report.iterations
+        again.seconds += report.seconds
+        report = again
+        checks = dense_check(tr, report.x)
+    return tr, report, checks
 
 
 def summary(result: StudyResult) -> dict:
@@ -119,6 +145,8 @@ def summary(result: StudyResult) -> dict:
         "n_dof": model.n_dof,
         "n_variables": tr.n_x,
         "n_constraints": int(nlp_rows),
+        "n_nodes": len(tr.times),
+        "refined_nodes": [float(t) for t in tr.added_times],
         "max_violation": {name: c.as_dict() for name, c in sorted(result.checks.items())},
         "stair_penetration": result.penetration,
         "dofs": [{"name": d.name, "type": d.kind, "branch": d.branch, "limits": [d.lower, d.upper],

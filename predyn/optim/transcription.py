@@ -49,6 +49,7 @@ class Transcription:
     task: StairTask
     dynamic: bool = True  # False: the kinematic first-guess problem (smoothness, kinematic terms)
     reference: np.ndarray | None = None  # decision vector of the posture the first-guess problem stays near
+    added_times: tuple[float, ...] = ()  # nodes added by refinement (s), where a dense check found a violation
     builders: dict[str, NodeBuilder] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -76,7 +77,8 @@ class Transcription:
         """Node times: uniform over the step, every knot of the B-splines (the lift-off is
         one; the jerk of the profiles jumps there, so the dynamics turn sharpest there), and
         ``double_support_nodes`` more spread evenly inside double support, where the load
-        passes from one foot to the other within a few tens of milliseconds."""
+        passes from one foot to the other within a few tens of milliseconds, and the
+        ``added_times`` of refinement."""
         disc = self.task.discretization
         uniform = np.linspace(0.0, self.plan.step_time, disc.nodes)
         for knot in breakpoints(self.n_ctrl, self.plan.step_time, self.plan.t_ds):
@@ -86,7 +88,7 @@ class Transcription:
             else:
                 uniform = np.append(uniform, knot)
         extra = np.linspace(0.0, self.plan.t_ds, disc.double_support_nodes + 2)
-        times = np.sort(np.concatenate([uniform, extra]))
+        times = np.sort(np.concatenate([uniform, extra, self.added_times]))
         return times[np.concatenate([[True], np.diff(times) > 1e-9])]
 
     def kind_at(self, t: float, first: bool = False) -> str:

@@ -69,6 +69,7 @@ class Discretization:
     nodes: int
     check_factor: int  # the dense check grid has check_factor × more intervals than the nodes
     double_support_nodes: int = 0  # extra nodes spread evenly inside double support
+    refine: int = 0  # rounds: a node where the dense check found a term violated, then a warm re-solve
 
 
 @dataclass(frozen=True)
@@ -166,6 +167,7 @@ def read_task(path: str | Path) -> StairTask:
         nodes=di.integer("nodes", 31, low=6, high=400),
         check_factor=di.integer("check_factor", 4, low=4, high=50),
         double_support_nodes=di.integer("double_support_nodes", 0, low=0, high=100),
+        refine=di.integer("refine", 2, low=0, high=10),
     )
     di.done()
 
