@@ -160,3 +160,11 @@ def test_symmetry_and_coupling_and_joint_limits(tr, guess):
     moved = guess.copy()
     moved[-2:, col["elbow_flexion_r"]] += 0.1  # the end 0.1 rad too far, end velocity unchanged
     assert dense_check(tr, tr.decision_vector(moved))["symmetry"].worst == pytest.approx(0.1, abs=1e-5)
+
+def test_global_dof_limits_are_node_rows(tr):
+    q = placed(tr, LEAD, LEAD_TREAD)
+    assert worst(tr, "ss", "joint_limits", q, labels="pelvis_ry") == 0.0
+    upper = tr.model.dofs[tr.model.index("pelvis_ry")].upper
+    q[tr.model.index("pelvis_ry")] = upper + 0.1
+    assert worst(tr, "ss", "joint_limits", q, labels="pelvis_ry") == pytest.approx(0.1)
+    assert all(r.nlp for r in tr.builders["ss"].rows if r.term == "joint_limits")

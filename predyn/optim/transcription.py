@@ -133,6 +133,7 @@ class Transcription:
         terms.add_ground_penetration(b, plan, params["ground_penetration"])
         terms.add_stair_avoidance(b, plan, params["stair_avoidance"])
         terms.add_self_avoidance(b, plan, params["self_avoidance"])
+        terms.add_global_limits(b, plan)
         return b
 
     def _smoothness(self, b: NodeBuilder) -> ca.SX:
