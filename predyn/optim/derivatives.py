@@ -9,8 +9,9 @@ So, exactly,
 
 with J_k = ∂g_k/∂z and H_k = ∇²_z(σ w_k f_k + λ_kᵀ g_k) symbolic SX functions of one
 node, mapped over the nodes of their kind. Letting CasADi differentiate the whole NLP
-graph instead costs one sweep through every node per colour of the Jacobian or Hessian
-(≈ 250 colours here): ≈ 10× slower for the Jacobian and the Hessian (README, "Speed").
+graph instead costs a sweep through every node per colour of the Jacobian or Hessian:
+at full size 12.9× slower for the Jacobian, 7.4× for the Hessian
+(``benchmarks/bench_derivatives.py``).
 """
 
 from __future__ import annotations
