@@ -107,7 +107,7 @@ def refine(tr: Transcription, report: SolverReport, progress=None
         left = task.solver.max_time_s - report.seconds
         if not report.converged or not late or left <= 0:
             break
-        tr = Transcription(tr.model, task, dynamic=True, added_times=tr.added_times + tuple(late))
+        tr = tr.refined(tuple(late))
         options = replace(task.solver, start_iterations=0, max_time_s=left,
                           options={"mu_init": 1e-4, **task.solver.options})
         again = solve(_problem(tr, report.x), options, progress)

@@ -46,3 +46,14 @@ def test_no_round_after_a_failed_solve():
     failed = SolverReport(x, False, "Maximum_Iterations_Exceeded", 40, 0.0, 1.0)
     new_tr, report, _ = refine(tr, failed)
     assert new_tr is tr and report is failed
+
+
+def test_a_refined_transcription_shares_the_node_functions():
+    task = read_task(EXAMPLE)
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4))
+    tr = Transcription(load_model(), task, dynamic=True)
+    derivatives = tr.node_derivatives
+    new = tr.refined((0.123,))
+    assert new.added_times == (0.123,) and np.min(np.abs(new.times - 0.123)) < 1e-12
+    assert new.node_derivatives is derivatives and new.builders is tr.builders
+    assert new.nlp()[1].size > tr.nlp()[1].size  # the added node brings its rows

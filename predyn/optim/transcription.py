@@ -12,7 +12,7 @@ differentiates each node function and chains through the root and the B-spline m
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import casadi as ca
@@ -57,6 +57,18 @@ class Transcription:
         enabled = set(self.task.terms)
         self.enabled = enabled if self.dynamic else enabled - DYNAMIC_TERMS
         self.builders = {k: self._builder(k) for k in KINDS if k in self.kinds}
+
+    def refined(self, times: tuple[float, ...]) -> Transcription:
+        """The same problem with nodes added at ``times`` (s). What a node kind computes does
+        not depend on the node times, so the new transcription shares this one's node
+        builders, functions and derivatives (its SX Hessians take ≈ 16 s to build)."""
+        new = replace(self, added_times=self.added_times + tuple(times))
+        if set(new.builders) == set(self.builders):
+            new.builders = self.builders
+            for name in ("functions", "node_derivatives"):
+                if name in self.__dict__:
+                    new.__dict__[name] = self.__dict__[name]
+        return new
 
     # -- layout ------------------------------------------------------------------------
     @property
