@@ -1,17 +1,20 @@
 """Exact first and second derivatives of the NLP, node by node.
 
-Each node kind's rows g_k and effort integrand f_k are one SX function of the joint state
-z_k = (j, j̇, j̈) (3 × 49) at the node, through the stance root, and of the load share.
-The decision vector enters linearly: z_k = A_k x (rows of the B-spline basis matrices).
-So, exactly,
+Each node kind's rows g_k and objective residuals r_k (integrand f_k = ‖r_k‖²) are one SX
+function of the joint state z_k = (j, j̇, j̈) (3 × 49) at the node, through the stance
+root, and of the node's parameters p_k (the load share, a reference posture). The decision
+vector enters linearly: z_k = A_k x (rows of the B-spline basis matrices). So, exactly,
 
     ∂g_k/∂x = J_k A_k,     ∇²ₓ(σ f + λᵀ g) = Σ_k A_kᵀ H_k A_k,
 
-with J_k = ∂g_k/∂z and H_k = ∇²_z(σ w_k f_k + λ_kᵀ g_k) symbolic SX functions of one
-node, mapped over the nodes of their kind. Letting CasADi differentiate the whole NLP
-graph instead costs a sweep through every node per colour of the Jacobian or Hessian:
-at full size 12.9× slower for the Jacobian, 7.4× for the Hessian
-(``benchmarks/bench_derivatives.py``).
+with J_k = ∂g_k/∂z and H_k = ∇²_z(σ w_k f_k + λ_kᵀ g_k) evaluated node by node. The
+objective being a sum of squares, H_k = 2 σ w_k R_kᵀ R_k + ∇²_z(μ_kᵀ r_k + λ_kᵀ g_k) with
+R_k = ∂r_k/∂z and μ_k = 2 σ w_k r_k taken as numbers: the curvature of the effort folds
+into the same weighted sum of torques as the torque-limit rows' (one SX Hessian of a
+linear combination, 2.4× fewer instructions than differentiating ‖r‖² twice), and the
+Gauss–Newton part is a dense product per node. Letting CasADi differentiate the whole
+NLP graph instead costs a sweep through every node per colour of the Jacobian or
+Hessian (``benchmarks/bench_derivatives.py`` measures both).
 """
 
 from __future__ import annotations
@@ -26,34 +29,48 @@ N_PARTS = 3  # j, j̇, j̈
 
 
 class NodeKindDerivatives:
-    """SX functions of one node kind, of (z (3·n_joint,), share): a node function of
-    (q, q̇, q̈, share) composed with the stance root, and its derivatives (built on first use)."""
+    """SX functions of one node kind, of (z (3·n_joint,), p = [share; q_ref (n_dof,)]): a
+    node function of (q, q̇, q̈, share, q_ref) → (rows g, residuals r) composed with the
+    stance root, and its derivatives (built on first use)."""
 
     def __init__(self, name: str, node: ca.Function, root: ca.Function, n_joint: int) -> None:
         self.name = name
         self.z = ca.SX.sym("z", N_PARTS * n_joint)
-        self.share = ca.SX.sym("share")
+        self.p = ca.SX.sym("p", node.size1_in(4) + 1)
         q, qd, qdd = root(self.z[:n_joint], self.z[n_joint:2 * n_joint], self.z[2 * n_joint:])
-        self.g, self.f = node(q, qd, qdd, self.share)
-        self.value = ca.Function(f"{name}_z", [self.z, self.share], [self.g, self.f])  # → (g (rows,), f)
+        self.g, self.r = node(q, qd, qdd, self.p[0], self.p[1:])
+        self.f = ca.sumsqr(self.r)
+        self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, self.f])  # → (g (rows,), f)
 
     @cached_property
     def jacobian(self) -> ca.Function:
         """→ ∂g/∂z (rows × 3·n_joint)."""
-        return ca.Function(f"{self.name}_jac", [self.z, self.share], [ca.jacobian(self.g, self.z)])
+        return ca.Function(f"{self.name}_jac", [self.z, self.p], [ca.jacobian(self.g, self.z)])
 
     @cached_property
     def gradient(self) -> ca.Function:
         """→ ∂f/∂z (1 × 3·n_joint), by reverse mode."""
-        return ca.Function(f"{self.name}_grad", [self.z, self.share], [ca.gradient(self.f, self.z).T])
+        return ca.Function(f"{self.name}_grad", [self.z, self.p], [ca.gradient(self.f, self.z).T])
+
+    @cached_property
+    def residual_jacobian(self) -> ca.Function:
+        """→ (r (residuals,), ∂r/∂z (residuals × 3·n_joint))."""
+        return ca.Function(f"{self.name}_rjac", [self.z, self.p], [self.r, ca.jacobian(self.r, self.z)])
 
     @cached_property
     def hessian(self) -> ca.Function:
-        """(z, share, λ (rows,), σ) → ∇²_z (σ f + λᵀ g) (3·n_joint square)."""
+        """(z, p, λ (rows,), μ (residuals,)) → ∇²_z (μᵀ r + λᵀ g) (3·n_joint square)."""
         lam = ca.SX.sym("lam", self.g.numel())
-        sigma = ca.SX.sym("sigma")
-        hess = ca.hessian(sigma * self.f + ca.dot(lam, self.g), self.z)[0]
-        return ca.Function(f"{self.name}_hess", [self.z, self.share, lam, sigma], [hess])
+        mu = ca.SX.sym("mu", self.r.numel())
+        hess = ca.hessian(ca.dot(mu, self.r) + ca.dot(lam, self.g), self.z)[0]
+        return ca.Function(f"{self.name}_hess", [self.z, self.p, lam, mu], [hess])
+
+    @cached_property
+    def gauss_newton(self) -> ca.Function:
+        """(R (residuals × 3·n_joint), s) → 2 s RᵀR, a sparse product (MX, not expanded)."""
+        jac = ca.MX.sym("R", self.residual_jacobian.sparsity_out(1))
+        s = ca.MX.sym("s")
+        return ca.Function(f"{self.name}_gn", [jac, s], [2 * s * ca.mtimes(jac.T, jac)])
 
 
 @dataclass
@@ -61,13 +78,14 @@ class NodeBlock:
     """The nodes of one kind inside the NLP: which rows of theirs enter g, and how z depends on x.
 
     ``picks`` index vec(G) of the (rows × nodes) output, column by column; ``weights`` are
-    the quadrature weights of the effort integrand; ``basis`` the (3, nodes, n_ctrl) rows of
-    the B-spline basis and its derivatives at these nodes.
+    the quadrature weights of the objective integrand; ``basis`` the (3, nodes, n_ctrl) rows
+    of the B-spline basis and its derivatives at these nodes; ``params`` (1 + n_dof, nodes)
+    each node's p.
     """
 
     derivatives: NodeKindDerivatives
     basis: np.ndarray
-    shares: np.ndarray
+    params: np.ndarray
     weights: np.ndarray
     picks: list[int]
     n_rows: int
@@ -102,29 +120,34 @@ class NodeBlock:
 
     def values(self, x: ca.MX) -> tuple[ca.MX, ca.MX]:
         """(picked rows, Σ weights · f) of these nodes."""
-        g, f = self._map(self.derivatives.value)(self.states(x), ca.DM(self.shares).T)
+        g, f = self._map(self.derivatives.value)(self.states(x), ca.DM(self.params))
         return ca.vec(g)[self.picks], ca.mtimes(f, ca.DM(self.weights))
 
     def jacobian(self, x: ca.MX) -> ca.MX:
         """∂(picked rows)/∂x."""
-        jg = self._map(self.derivatives.jacobian)(self.states(x), ca.DM(self.shares).T)
+        jg = self._map(self.derivatives.jacobian)(self.states(x), ca.DM(self.params))
         width = jg.shape[1] // self.n_nodes
         blocks = ca.diagcat(*ca.horzsplit(jg, width)) if self.n_nodes > 1 else jg
         return ca.mtimes(blocks[self.picks, :], self.selector)
 
     def gradient(self, x: ca.MX) -> ca.MX:
         """∂(Σ weights · f)/∂x as a row."""
-        jf = self._map(self.derivatives.gradient)(self.states(x), ca.DM(self.shares).T)
+        jf = self._map(self.derivatives.gradient)(self.states(x), ca.DM(self.params))
         weighted = jf * ca.DM(np.repeat(self.weights, jf.shape[1] // self.n_nodes)).T
         return ca.mtimes(weighted, self.selector)
 
     def hessian(self, x: ca.MX, lam: ca.MX, lam_f: ca.MX) -> ca.MX:
-        """Σ_k A_kᵀ ∇²_z(σ w_k f_k + λ_kᵀ g_k) A_k for multipliers ``lam`` of the picked rows."""
+        """Σ_k A_kᵀ ∇²_z(σ w_k f_k + λ_kᵀ g_k) A_k for multipliers ``lam`` of the picked rows
+        and objective factor ``lam_f`` (σ)."""
         scatter = ca.DM.triplet(self.picks, list(range(len(self.picks))), ca.DM.ones(len(self.picks)),
                                 self.n_rows * self.n_nodes, len(self.picks))
         lam_nodes = ca.reshape(ca.mtimes(scatter, lam), self.n_rows, self.n_nodes)
-        sigma = lam_f * ca.DM(self.weights).T
-        h = self._map(self.derivatives.hessian)(self.states(x), ca.DM(self.shares).T, lam_nodes, sigma)
+        kind = self.derivatives
+        states, params = self.states(x), ca.DM(self.params)
+        sigma = lam_f * ca.DM(self.weights).T  # (1, nodes)
+        r, jac_r = self._map(kind.residual_jacobian)(states, params)
+        mu = 2 * r * ca.repmat(sigma, r.shape[0], 1)
+        h = self._map(kind.hessian)(states, params, lam_nodes, mu) + self._map(kind.gauss_newton)(jac_r, sigma)
         width = h.shape[0]
         blocks = ca.diagcat(*ca.horzsplit(h, width)) if self.n_nodes > 1 else h
         return ca.mtimes([self.selector.T, blocks, self.selector])

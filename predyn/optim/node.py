@@ -65,8 +65,9 @@ class NodeBuilder:
         self.qd = ca.SX.sym("qd", n)
         self.qdd = ca.SX.sym("qdd", n)
         self.share = ca.SX.sym("share")  # the trailing (right) foot's share of the load in double support
+        self.reference = ca.SX.sym("q_ref", n)  # a posture the objective may pull toward (first-guess problem)
         self.loads: list[FootLoad] = []
-        self.objective: ca.SX = ca.SX(0)
+        self.residuals: ca.SX = ca.SX(0, 1)  # the objective integrand is their sum of squares
         self.symmetric = "symmetry" in self.enabled  # rows that repeat others through symmetry stay out
 
     # -- kinematics -------------------------------------------------------------------
@@ -157,12 +158,13 @@ class NodeBuilder:
         self.nlp_exprs.append(expr / scale)
         self.check_exprs.append(expr if check is None else check)
 
-    def function(self, name: str, objective: bool = True) -> tuple[ca.Function, ca.Function]:
-        """(nlp function: q, qd, qdd, share → rows, objective integrand; check function → rows)."""
+    def function(self, name: str) -> tuple[ca.Function, ca.Function]:
+        """(nlp function: q, qd, qdd, share, q_ref → rows g, objective residuals r (integrand
+        ‖r‖²); check function: q, qd, qdd, share → rows)."""
         ins = [self.q, self.qd, self.qdd, self.share]
         names = ["q", "qd", "qdd", "share"]
         rows = ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1)
-        nlp = ca.Function(name, ins, [rows, self.objective if objective else ca.SX(0)], names, ["g", "f"])
+        nlp = ca.Function(name, ins + [self.reference], [rows, self.residuals], names + ["q_ref"], ["g", "r"])
         check = ca.Function(name + "_check", ins, [ca.vertcat(*self.check_exprs) if self.check_exprs else ca.SX(0, 1)],
                             names, ["g"])
         return nlp, check

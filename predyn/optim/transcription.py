@@ -31,7 +31,8 @@ from predyn.task.config import StairTask
 KINDS = ("start", "ds", "ss", "strike")
 DYNAMIC_TERMS = frozenset({"torque_limits", "zmp"})
 UPPER_BODY = ("spine", "arm_r", "arm_l", "head")
-POSTURE_WEIGHT = 1000.0  # first-guess problem: weight of staying near the rough posture
+UPPER_BODY_WEIGHT = 10.0  # first-guess problem: weight of the upper body's angles against its accelerations
+POSTURE_WEIGHT = 1000.0  # first-guess problem: weight of staying near the reference posture
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,7 @@ class Transcription:
             terms.add_torque_limits(b, plan, params["torque_limits"])
             terms.add_zmp(b, plan, params["zmp"])
         else:
-            b.objective = self._smoothness(b)
+            b.residuals = self._smoothness(b)
         terms.add_contacts(b, plan)
         terms.add_soft_impact(b, plan)
         terms.add_ground_penetration(b, plan, params["ground_penetration"])
@@ -149,11 +150,25 @@ class Transcription:
         return b
 
     def _smoothness(self, b: NodeBuilder) -> ca.SX:
-        """First-guess objective: small accelerations, upper body near upright."""
+        """First-guess objective residuals: small accelerations, upper body near upright and,
+        with a ``reference``, every DOF but the hip point's advance near its posture."""
         t2 = self.plan.step_time ** 2
-        acc = ca.sumsqr(b.qdd * t2)
-        posture = sum(b.q[i] ** 2 for i, d in enumerate(self.model.dofs) if d.branch in UPPER_BODY)
-        return acc + 10.0 * posture
+        upper = [i for i, d in enumerate(self.model.dofs) if d.branch in UPPER_BODY]
+        out = [b.qdd * t2, np.sqrt(UPPER_BODY_WEIGHT) * b.q[upper]]
+        if self.reference is not None:
+            free = [i for i, d in enumerate(self.model.dofs) if d.name not in ("pelvis_tx", "pelvis_tz")]
+            out.append(np.sqrt(POSTURE_WEIGHT) * (b.q[free] - b.reference[free]))
+        return ca.vertcat(*out)
+
+    @cached_property
+    def _node_params(self) -> np.ndarray:
+        """p of every node (1 + n_dof, N): the trailing foot's load share; q of the reference
+        posture (zeros without one)."""
+        shares = np.array([[self.plan.trailing_share(t) for t in self.times]])
+        ref = np.zeros((self.model.n_dof, len(self.times)))
+        if self.reference is not None:
+            ref = self.profiles(self.reference, self.times)[0].T
+        return np.vstack([shares, ref])
 
     @cached_property
     def functions(self) -> dict[str, tuple[ca.Function, ca.Function]]:
@@ -213,8 +228,7 @@ class Transcription:
                  if rows[r].nlp and not (rows[r].between_only and k in self.contact_nodes)]
         times = self.times[idx]
         block = NodeBlock(self.node_derivatives[kind], np.array([self.basis(times, d) for d in range(3)]),
-                          np.array([self.plan.trailing_share(t) for t in times]), self.quadrature[idx],
-                          [i for i, _, _ in picks], len(rows))
+                          self._node_params[:, idx], self.quadrature[idx], [i for i, _, _ in picks], len(rows))
         return block, [(k, row) for _, k, row in picks]
 
     @cached_property
@@ -236,8 +250,6 @@ class Transcription:
                 ubg.append(row.upper + band)
                 info.append(RowInfo(row.term, row.label, float(self.times[k])))
         f_rest, g_rest = ca.MX(0), []
-        if not self.dynamic and self.reference is not None:
-            f_rest = self._posture_cost(self._states(p, self.times)[0])
         if self.dynamic and self.task.objective.smoothness > 0:
             w = ca.sparsify(ca.DM(self.jerk_matrix()))
             f_rest = self.task.objective.smoothness * ca.sumsqr(w @ p)
@@ -268,13 +280,6 @@ class Transcription:
     def smoothness(self, x: np.ndarray) -> float:
         """The dimensionless jerk measure of :meth:`jerk_matrix` of a decision vector."""
         return float(np.sum((self.jerk_matrix() @ self.control_points(x)) ** 2))
-
-    def _posture_cost(self, q: ca.MX) -> ca.MX:
-        """Σ_k w_k ‖q_k − q_ref,k‖² over the DOFs other than the hip point's advance (rad², m²)."""
-        ref = self.profiles(self.reference, self.times)[0].T  # (n_dof, N)
-        free = [i for i, d in enumerate(self.model.dofs) if d.name not in ("pelvis_tx", "pelvis_tz")]
-        diff = q[free, :] - ca.DM(ref[free, :])
-        return POSTURE_WEIGHT * ca.sum1(diff**2) @ ca.DM(self.quadrature)
 
     def _linear_rows(self, p: ca.MX, q: ca.MX, qd: ca.MX) -> list[tuple[str, ca.MX, float, float]]:
         """Symmetry of the end states (q, q̇ at t = 0 and T, n_dof × 2) and arm–leg coupling."""

@@ -44,10 +44,10 @@ def torque_scale(plan: StepPlan) -> float:
 
 
 def add_effort(b: NodeBuilder, plan: StepPlan) -> None:
-    """Objective integrand: Σ over actuated joints of (τ_i / τ_ref)²."""
+    """Objective integrand: Σ over actuated joints of (τ_i / τ_ref)² (residuals τ_i / τ_ref)."""
     tau = b.torques
     ref = torque_scale(plan)
-    b.objective = sum((tau[i] / ref) ** 2 for i, d in enumerate(plan.model.dofs) if d.actuated)
+    b.residuals = ca.vertcat(*[tau[i] / ref for i, d in enumerate(plan.model.dofs) if d.actuated])
 
 
 def add_torque_limits(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
