@@ -28,7 +28,7 @@ from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.plan import StepPlan
-from predyn.optim.solvers import Problem, SolverReport, live_line, solve, solve_casadi
+from predyn.optim.solvers import Problem, SolverReport, counting_from, live_line, solve, solve_casadi
 from predyn.optim.transcription import Transcription
 from predyn.stride import stride
 from predyn.tables import CONTACT_COLUMNS, table_text, write_atomic
@@ -110,7 +110,7 @@ def refine(tr: Transcription, report: SolverReport, progress=None
         tr = tr.refined(tuple(late))
         options = replace(task.solver, start_iterations=0, max_time_s=left,
                           options={"mu_init": 1e-4, **task.solver.options})
-        again = solve(_problem(tr, report.x), options, progress)
+        again = solve(_problem(tr, report.x), options, counting_from(progress, report.iterations))
         again.iterations += report.iterations
         again.seconds += report.seconds
         report = again

@@ -31,7 +31,7 @@ def test_two_phase_counts_both_phases_and_reports_the_last_status():
                           lambda it, f, inf: seen.append(it))
     assert report.converged and report.status == "Solve_Succeeded"
     assert report.iterations > 4
-    assert seen == sorted(seen) and seen[-1] == report.iterations  # one running count over both phases
+    assert seen == list(range(report.iterations + 1))  # one running count over both phases, each iterate once
     assert abs(report.x @ report.x - 1.5) < 1e-7  # the disc excludes (1, 1): the optimum is on its edge
 
 

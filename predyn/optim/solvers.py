@@ -53,12 +53,15 @@ class Problem:
 
 
 class _IterationCallback(ca.Callback):
-    """Called by CasADi's NLP solvers after each iteration: reports objective and infeasibility."""
+    """Called by CasADi's NLP solvers after each iteration: reports objective and infeasibility.
+
+    Counting on from ``first`` > 0 (a warm restart), the restart's iteration 0 is the
+    previous run's last iterate, already reported: it is skipped."""
 
     def __init__(self, nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, report: Progress, first: int = 0) -> None:
         ca.Callback.__init__(self)
         self.nx, self.ng, self.lbg, self.ubg, self.report = nx, ng, lbg, ubg, report
-        self.iteration = first
+        self.iteration, self.skip = first, first > 0
         self.construct("progress", {})
 
     def get_n_in(self) -> int:
@@ -84,6 +87,10 @@ class _IterationCallback(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
+        if self.skip:
+            self.skip = False
+            self.iteration += 1
+            return [0]
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
         infeasibility = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
         self.report(self.iteration, float(arg[ca.nlpsol_out().index("f")]), infeasibility)
@@ -245,6 +252,13 @@ def solve(problem: Problem, options: SolverOptions, progress: Progress | None = 
     if options.name == "snopt":
         return solve_snopt(problem, options, progress)
     return solve_casadi(problem, options, progress)
+
+
+def counting_from(progress: Progress | None, done: int) -> Progress | None:
+    """``progress`` with iteration numbers continued after ``done`` earlier ones."""
+    if progress is None:
+        return None
+    return lambda iteration, objective, infeasibility: progress(done + iteration, objective, infeasibility)
 
 
 def live_line(stream=sys.stderr, every: int = 25) -> Progress:
