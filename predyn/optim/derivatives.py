@@ -43,9 +43,14 @@ class NodeKindDerivatives:
         self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, self.f])  # → (g (rows,), f)
 
     @cached_property
+    def _stacked_jacobian(self) -> ca.SX:
+        """∂[g; r]/∂z, differentiated once (the torque rows and the effort residuals share it)."""
+        return ca.jacobian(ca.vertcat(self.g, self.r), self.z)
+
+    @cached_property
     def jacobian(self) -> ca.Function:
         """→ ∂g/∂z (rows × 3·n_joint)."""
-        return ca.Function(f"{self.name}_jac", [self.z, self.p], [ca.jacobian(self.g, self.z)])
+        return ca.Function(f"{self.name}_jac", [self.z, self.p], [self._stacked_jacobian[:self.g.numel(), :]])
 
     @cached_property
     def gradient(self) -> ca.Function:
@@ -55,7 +60,7 @@ class NodeKindDerivatives:
     @cached_property
     def residual_jacobian(self) -> ca.Function:
         """→ (r (residuals,), ∂r/∂z (residuals × 3·n_joint))."""
-        return ca.Function(f"{self.name}_rjac", [self.z, self.p], [self.r, ca.jacobian(self.r, self.z)])
+        return ca.Function(f"{self.name}_rjac", [self.z, self.p], [self.r, self._stacked_jacobian[self.g.numel():, :]])
 
     @cached_property
     def hessian(self) -> ca.Function:
