@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -75,9 +76,21 @@ def cmd_inverse(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from predyn.study import main_solve
+    """Exit code 0: converged and every term passes the dense check; 1: the run directory
+    is written all the same, with a FAILED file."""
+    from predyn.rundir import check_out_dir, write_run
+    from predyn.study import run_study
+    from predyn.task.config import read_task
 
-    return main_solve(args.config, args.out, args.quiet)
+    task = read_task(args.config)
+    check_out_dir(Path(args.out))
+    start = time.perf_counter()
+    result = run_study(task, quiet=args.quiet)
+    write_run(result, Path(args.out))
+    if not args.quiet:
+        print(f"{result.status} ({result.report.status}), {result.report.iterations} iterations, "
+              f"{time.perf_counter() - start:.1f} s; check {'passed' if result.check_ok else 'FAILED'}; wrote {args.out}")
+    return 0 if result.success else 1
 
 
 def parser() -> argparse.ArgumentParser:

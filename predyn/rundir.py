@@ -1,0 +1,118 @@
+"""The run directory of a study (DESIGN §5): profiles, torques, contacts, URDF, summary.
+
+It is written into a hidden sibling folder and renamed into place when complete, so
+``--out DIR`` is either a whole run or absent. A run whose solver did not converge, or
+whose dense check finds a violated term, is still written — with ``status`` saying what
+the solver said and a ``FAILED`` file naming why.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from predyn import __version__
+from predyn.errors import InputError
+from predyn.inverse import write_torques
+from predyn.stride import stride
+from predyn.study import StudyResult
+from predyn.tables import CONTACT_COLUMNS, table_text, write_atomic
+from predyn.urdf import to_urdf
+
+
+def summary(result: StudyResult) -> dict:
+    """The self-describing summary.json (DESIGN §5)."""
+    tr, model, task, rep = result.transcription, result.model, result.task, result.report
+    nlp_rows = tr.nlp()[1].size
+    weight = task.objective.smoothness
+    jerk = tr.smoothness(rep.x)
+    effort = rep.objective - weight * jerk
+    return {
+        "status": result.status,
+        "solver": task.solver.name,
+        "solver_status": rep.status,
+        "check_ok": result.check_ok,
+        "objective": effort * tr.objective_scale(),
+        "objective_unit": "N^2 m^2 s (integral over one step of the sum of squared joint torques)",
+        "objective_terms": {
+            "effort": {"value": effort, "unit": "(1/T) ∫ Σ (τ_i / body mass)² dt, (N·m/kg)²"},
+            "smoothness": {"value": jerk, "weight": weight,
+                           "unit": "(1/T) ∫ Σ (T³ d³q_i/dt³)² dt over the joint DOFs, rad²"},
+            "minimized": rep.objective,
+        },
+        "iterations": rep.iterations,
+        "solve_time_s": rep.seconds,
+        "first_guess": {"solver_status": result.first_guess.status, "iterations": result.first_guess.iterations,
+                        "solve_time_s": result.first_guess.seconds},
+        "n_dof": model.n_dof,
+        "n_variables": tr.n_x,
+        "n_constraints": int(nlp_rows),
+        "n_nodes": len(tr.times),
+        "refined_nodes": [float(t) for t in tr.added_times],
+        "max_violation": {name: c.as_dict() for name, c in sorted(result.checks.items())},
+        "stair_penetration": result.penetration,
+        "dofs": [{"name": d.name, "type": d.kind, "branch": d.branch, "limits": [d.lower, d.upper],
+                  "torque_limits": [d.torque_lower, d.torque_upper], "actuated": d.actuated} for d in model.dofs],
+        "foot_points": {fp.name: {"link": fp.link, "offset": fp.offset.tolist(), "foot": fp.foot}
+                        for fp in model.foot_points},
+        "stairs": {"step_length": task.stairs.step_length, "step_height": task.stairs.step_height,
+                   "steps": task.stairs.steps, "nosing_x": tr.plan.stairs.nosing_x},
+        "body_mass": model.total_mass,
+        "step_time": task.motion.step_time,
+        "double_support_time": tr.plan.t_ds,
+        "loads": [],
+        "config": task.raw,
+        "model_file": task.model_file or "shipped default",
+        "version": __version__,
+    }
+
+
+def write_run(result: StudyResult, out: Path) -> None:
+    """Write the run directory atomically; failed runs carry a FAILED file."""
+    out = Path(out)
+    tr, model = result.transcription, result.model
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
+    try:
+        data = stride(tr, result.report.x)
+        names = ["time", *model.dof_names]
+        for fname, key in (("motion.csv", "q"), ("velocities.csv", "qd"), ("accelerations.csv", "qdd")):
+            write_atomic(tmp / fname, table_text(names, np.column_stack([data["time"], data[key]])))
+        write_atomic(tmp / "contacts.csv", table_text(CONTACT_COLUMNS, data["contacts"]))
+        write_torques(model, tmp)  # the torques anyone can recompute from the files above
+        write_atomic(tmp / "model.urdf", to_urdf(model))
+        info = summary(result)
+        tau = np.loadtxt(tmp / "torques.csv", delimiter=",", skiprows=1)
+        info["max_global_residual"] = float(np.max(np.abs(tau[:, 1:7])))
+        write_atomic(tmp / "summary.json", json.dumps(info, indent=2, default=float) + "\n")
+        if not result.success:
+            reasons = [f"solver status: {result.report.status}"] if not result.report.converged else []
+            reasons += [f"{c.term}: worst {c.worst:.3g} {c.unit} at t={c.time} ({c.where}) > {c.tolerance:g}"
+                        for c in result.checks.values() if c.enabled and not c.ok]
+            write_atomic(tmp / "FAILED", "\n".join(reasons) + "\n")
+        _replace_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _replace_dir(new: Path, out: Path) -> None:
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+        os.replace(new, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(new, out)
+
+
+def check_out_dir(out: Path) -> None:
+    """Refuse to replace a folder that is not a predyn run directory."""
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "summary.json").exists())):
+        raise InputError(str(out), "", "exists and is not a predyn run directory; choose another --out")
