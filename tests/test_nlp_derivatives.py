@@ -1,5 +1,6 @@
 """The NLP's exact derivatives, as the solver gets them (node by node, :mod:`predyn.optim.derivatives`),
-against central finite differences (reduced size)."""
+against central finite differences (reduced size): the dynamic problem, and the first
+guess's kinematic one with its pull toward a reference posture (a node parameter)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 
 from predyn.model.io import load_model
 from predyn.optim.guess import rough_posture
+from predyn.optim.plan import StepPlan
 from predyn.optim.transcription import Transcription
 from predyn.task.config import Discretization, Objective, read_task
 
@@ -19,14 +21,19 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 H = 1e-6
 
 
-@pytest.fixture(scope="module")
-def setup():
+@pytest.fixture(scope="module", params=["dynamic", "kinematic"])
+def setup(request):
     task = read_task(EXAMPLE)
     task = dataclasses.replace(task, discretization=Discretization(6, 5, 4, 2), objective=Objective(1e-4))
-    tr = Transcription(load_model(), task, dynamic=True)
-    nlp, lbg, _, _ = tr.nlp()
     rng = np.random.default_rng(5)
-    x0 = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl)) + rng.normal(0, 0.02, tr.n_x)
+    model = load_model()
+    rough = Transcription.decision_vector(rough_posture(StepPlan(model, task), 6))
+    if request.param == "dynamic":
+        tr = Transcription(model, task, dynamic=True)
+    else:  # the reference differs from the evaluation point, so the pull is not at its minimum
+        tr = Transcription(model, task, dynamic=False, reference=rough + rng.normal(0, 0.05, rough.size))
+    nlp, lbg, _, _ = tr.nlp()
+    x0 = rough + rng.normal(0, 0.02, tr.n_x)
     return tr, nlp, tr.derivatives(), x0, rng
 
 

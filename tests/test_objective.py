@@ -61,3 +61,29 @@ def test_progress_into_a_file_writes_whole_lines():
     lines = stream.getvalue().splitlines()
     assert len(lines) == 3 and "\r" not in stream.getvalue()
     assert lines[1].split()[:2] == ["iter", "10"]
+
+
+def test_first_guess_objective_pulls_toward_its_reference_posture():
+    """Moving the reference adds exactly POSTURE_WEIGHT · Σ_k w_k ‖q_k(x) − q_k(ref)‖² over
+    every DOF but the hip point's advance (the pull is a node residual, q_ref a node parameter)."""
+    from predyn.optim.transcription import POSTURE_WEIGHT
+
+    task = read_task(EXAMPLE)
+    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4))
+    model = load_model()
+    rng = np.random.default_rng(11)
+    x = rng.normal(0, 0.1, (model.n_dof - 6) * 7)
+    ref = x + rng.normal(0, 0.05, x.size)
+
+    def objective(reference):
+        tr = Transcription(model, task, dynamic=False, reference=reference)
+        nlp = tr.nlp()[0]
+        return tr, float(ca.Function("f", [nlp["x"]], [nlp["f"]])(x))
+
+    tr, at_x = objective(x)
+    _, at_ref = objective(ref)
+    free = [i for i, d in enumerate(model.dofs) if d.name not in ("pelvis_tx", "pelvis_tz")]
+    diff = tr.profiles(x, tr.times)[0][:, free] - tr.profiles(ref, tr.times)[0][:, free]
+    expected = POSTURE_WEIGHT * np.sum(tr.quadrature * np.sum(diff**2, axis=1))
+    assert expected > 1.0
+    assert at_ref - at_x == pytest.approx(expected, rel=1e-9)
