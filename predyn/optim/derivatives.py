@@ -12,7 +12,7 @@ objective being a sum of squares, H_k = 2 σ w_k R_kᵀ R_k + ∇²_z(μ_kᵀ r_
 R_k = ∂r_k/∂z and μ_k = 2 σ w_k r_k taken as numbers: the curvature of the effort folds
 into the same weighted sum of torques as the torque-limit rows' (one SX Hessian of a
 linear combination, 2.4× fewer instructions than differentiating ‖r‖² twice), and the
-Gauss–Newton part is a dense product per node. Letting CasADi differentiate the whole
+Gauss–Newton part is a sparse product per node. Letting CasADi differentiate the whole
 NLP graph instead costs a sweep through every node per colour of the Jacobian or
 Hessian (``benchmarks/bench_derivatives.py`` measures both).
 """

@@ -5,9 +5,10 @@ The decision vector is ``x = vec(P)``, P of shape (n_ctrl, 49) stored column by 
 ones. At the N nodes t_k the joint profiles are ``J = B0 P``, ``J̇ = B1 P``, ``J̈ = B2 P``
 (B-spline basis matrices); the stance root (:mod:`predyn.optim.root`) adds the global
 DOFs that keep the leading foot's toes still. Each node kind (start, ds, ss, strike)
-has one SX function of (q, q̇, q̈, share), mapped over its nodes; the rows of all nodes,
-then symmetry and arm–leg coupling, make up g. Derivatives are exact: CasADi
-differentiates each node function and chains through the root and the B-spline maps.
+has one SX function of (q, q̇, q̈, share, q_ref) → (rows, objective residuals), mapped
+over its nodes; the rows of all nodes, then symmetry and arm–leg coupling, make up g,
+and the residuals' weighted sum of squares the objective (plus the jerk term).
+Derivatives are exact, node by node (:mod:`predyn.optim.derivatives`).
 """
 
 from __future__ import annotations
