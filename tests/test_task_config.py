@@ -16,13 +16,13 @@ def test_seed_example_reads_with_the_seed_values():
     task = read_task(EXAMPLES / "stair_climb.toml")
     assert (task.stairs.step_length, task.stairs.step_height, task.motion.step_time) == (0.254, 0.165, 0.5)
     assert task.solver.name == "ipopt"
-    assert set(task.terms) == set(task.all_terms)  # every term on
+    assert set(task.all_terms) - set(task.terms) == {"strike_knee_flexion"}  # every seed term on; ours off
 
 
 def test_no_stair_avoidance_example_switches_only_that_term_off():
     task = read_task(EXAMPLES / "no_stair_avoidance.toml")
     assert "stair_avoidance" not in task.terms
-    assert len(task.terms) == len(task.all_terms) - 1
+    assert set(task.all_terms) - set(task.terms) == {"stair_avoidance", "strike_knee_flexion"}
 
 
 BAD = [
@@ -34,6 +34,8 @@ BAD = [
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
     ("step_length = 0.254       # m, tread\n", "", "stairs.step_length", "required key is missing"),
     ("[discretization]", "[terms.teleport]\nenabled = false\n\n[discretization]", "terms", "unknown term 'teleport'"),
+    ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",
+     "terms.strike_knee_flexion.min_deg", "beyond the knee's range"),
 ]
 
 

@@ -168,3 +168,21 @@ def test_global_dof_limits_are_node_rows(tr):
     q[tr.model.index("pelvis_ry")] = upper + 0.1
     assert worst(tr, "ss", "joint_limits", q, labels="pelvis_ry") == pytest.approx(0.1)
     assert all(r.nlp for r in tr.builders["ss"].rows if r.term == "joint_limits")
+
+
+def test_strike_knee_flexion(tr, guess):
+    """Off by default (not in the seed); on, the leading knee's first control point — its
+    angle at the strike, t = 0 — is bounded, and the dense check reads that angle."""
+    col = {d.name: i - N_GLOBAL for i, d in enumerate(tr.model.dofs)}
+    task = dataclasses.replace(tr.task, terms={**tr.task.terms, "strike_knee_flexion": {"min_deg": 60.0}})
+    on = Transcription(tr.model, task, dynamic=True)
+    first = col["knee_flexion_l"] * on.n_ctrl  # x = vec(P), P (n_ctrl, n_joint)
+    assert on.bounds()[0][first] == pytest.approx(np.radians(60.0))
+    assert tr.bounds()[0][first] < np.radians(60.0)
+    straight, bent = guess.copy(), guess.copy()
+    straight[0, col["knee_flexion_l"]] = np.radians(10.0)
+    bent[0, col["knee_flexion_l"]] = np.radians(65.0)
+    check = dense_check(on, on.decision_vector(straight))["strike_knee_flexion"]
+    assert check.enabled and not check.ok and check.worst == pytest.approx(np.radians(50.0))
+    assert dense_check(on, on.decision_vector(bent))["strike_knee_flexion"].worst == 0.0
+    assert not dense_check(tr, tr.decision_vector(straight))["strike_knee_flexion"].enabled

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from predyn.optim.plan import SOLE
+from predyn.optim.plan import SOLE, STRIKE_KNEE
 from predyn.optim.terms.linear import coupling_rows, mirror_matrix, step_advance
 from predyn.optim.transcription import Transcription
 from predyn.dynamics.kinematics import link_poses, point_position
@@ -92,6 +92,10 @@ def _linear_checks(tr: Transcription, x: np.ndarray, times: np.ndarray, q: np.nd
     worst = max((pos.max(), "position", int(pos.argmax())), (vel.max(), "velocity", int(vel.argmax())))
     _record(out, "symmetry", "symmetry" in task.terms, float(worst[0]), "rad or m (/s)", tr.plan.step_time,
             f"{worst[1]} of {model.dofs[worst[2]].name}")
+    knee = model.index(STRIKE_KNEE)
+    least = np.radians(task.all_terms["strike_knee_flexion"]["min_deg"])
+    _record(out, "strike_knee_flexion", "strike_knee_flexion" in task.terms, float(least - ends[0][0][knee]), "rad",
+            0.0, STRIKE_KNEE)
     gain = task.all_terms["arm_leg_coupling"]["gain"]
     for label, c in coupling_rows(model, gain):
         r = np.abs(q @ c)

@@ -25,6 +25,7 @@ from predyn.task.stairs import Cylinder, StairGeometry, foot_targets, geometry, 
 
 LEAD, TRAIL = "l", "r"
 LEAD_TREAD, TRAIL_TREAD, STRIKE_TREAD = 1, 0, 2
+STRIKE_KNEE = f"knee_flexion_{LEAD}"  # the knee whose foot strikes at t = 0 (its mirror strikes at T)
 ROOT_FOOT = LEAD  # the foot whose toe segment is the stance root (StepPlan.root): its contact holds by construction
 # minimal point coordinates that hold a foot: the ball line fixed (5), the toes flat (1), the heel down (1)
 FOREFOOT_CONTACT = (("ball_medial", "xyz"), ("ball_lateral", "xz"), ("toe", "z"))

@@ -19,12 +19,13 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from predyn.errors import InputError
 from predyn.model.schema import Model
 from predyn.optim import terms
 from predyn.optim.bspline import basis, breakpoints, pinned_index
 from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives, derivative_functions
 from predyn.optim.node import NodeBuilder, Row
-from predyn.optim.plan import StepPlan
+from predyn.optim.plan import STRIKE_KNEE, StepPlan
 from predyn.optim.root import N_GLOBAL
 from predyn.optim.terms.linear import control_point_bounds, coupling_rows, mirror_matrix, step_advance
 from predyn.task.config import StairTask
@@ -303,7 +304,9 @@ class Transcription:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx: joint-angle limits on the control points (when the term is on); with
         stance contact on, the leading foot's toe joint is 0 (heel down, foot flat) from the
-        lift-off on: its control points from the knot there are fixed."""
+        lift-off on: its control points from the knot there are fixed; with
+        ``strike_knee_flexion`` on, the leading knee's first control point (its angle at the
+        strike, t = 0) is at least ``min_deg``."""
         lo, hi = control_point_bounds(self.model, self.n_ctrl)
         if "joint_limits" not in self.enabled:
             lo, hi = np.full_like(lo, -np.inf), np.full_like(hi, np.inf)
@@ -311,6 +314,13 @@ class Transcription:
             flat = pinned_index(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
             toe = self.model.index(self.plan.root.link)  # the root link is the toe segment; its DOF the toe joint
             lo[flat:, toe] = hi[flat:, toe] = 0.0
+        if "strike_knee_flexion" in self.enabled:  # the profiles start at their first control point
+            knee = self.model.index(STRIKE_KNEE)
+            least = self.task.terms["strike_knee_flexion"]["min_deg"]
+            if np.radians(least) > hi[0, knee]:
+                raise InputError(self.task.source, "terms.strike_knee_flexion.min_deg",
+                                 f"{least:g}° is beyond the knee's range (at most {np.degrees(hi[0, knee]):.0f}°)")
+            lo[0, knee] = max(lo[0, knee], np.radians(least))
         return self.decision_vector(lo[:, N_GLOBAL:]), self.decision_vector(hi[:, N_GLOBAL:])
 
     def objective_scale(self) -> float:

@@ -34,7 +34,9 @@ TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "stance_contact": {"tolerance": 0.0005},  # m a held foot may move at the nodes between exact holds
     "initial_placement": {},
     "foot_strike": {},
+    "strike_knee_flexion": {"min_deg": 60.0},  # deg: the striking knee at least this flexed (not in the seed)
 }
+OFF_BY_DEFAULT = frozenset({"strike_knee_flexion"})  # terms a task file must switch on
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,7 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
             raise table.fail(f"unknown term {name!r} (terms: {allowed})", name)
     for name, defaults in TERM_DEFAULTS.items():
         t = table.table(name, {})
-        enabled = t.boolean("enabled", True)
+        enabled = t.boolean("enabled", name not in OFF_BY_DEFAULT)
         params = {k: t.number(k, v, low=0.0) for k, v in defaults.items()}
         t.done()
         every[name] = params
