@@ -73,6 +73,10 @@ def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
             k = int(np.argmax(viol))
             _record(out, row.term, row.term in tr.task.terms, float(viol[k]), row.unit, times[idx[k]], row.label)
     _linear_checks(tr, x, times, q, out)
+    for term, check in out.items():  # nothing violated: name every unit the term's rows use
+        units = sorted({row.unit for b in tr.builders.values() for row in b.rows if row.term == term})
+        if check.worst == 0.0 and len(units) > 1:
+            check.unit = " or ".join(units)
     return out
 
 
