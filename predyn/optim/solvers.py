@@ -108,6 +108,10 @@ def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
             "ipopt.max_wall_time": options.max_time_s,
             "ipopt.print_level": 0 if quiet_solver else 5,
             "ipopt.sb": "yes",
+            # the rows come scaled (each divided by its own scale): MUMPS's own scaling cost
+            # 30 % of the KKT solve time at full size for nothing (README, Speed)
+            "ipopt.mumps_scaling": 0,
+            "ipopt.mumps_permuting_scaling": 0,
             "print_time": False,
         }
         opts.update({f"ipopt.{k}": v for k, v in options.options.items()})
