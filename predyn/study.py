@@ -21,15 +21,31 @@ from predyn.optim.transcription import Transcription
 from predyn.task.config import SolverOptions, StairTask
 
 
+@dataclass(frozen=True)
+class SolveRound:
+    """One solve of the dynamic problem: the first, or a refinement round (its own numbers)."""
+
+    nodes: int
+    added_times: tuple[float, ...]  # s: nodes this round added (none for the first)
+    status: str  # what the solver said
+    iterations: int
+    seconds: float
+
+    def as_dict(self) -> dict:
+        return {"nodes": self.nodes, "added_times": list(self.added_times), "solver_status": self.status,
+                "iterations": self.iterations, "solve_time_s": self.seconds}
+
+
 @dataclass
 class StudyResult:
     task: StairTask
     model: Model
     transcription: Transcription
-    report: SolverReport
+    report: SolverReport  # all rounds added up, with the last round's status
     first_guess: SolverReport
     checks: dict[str, TermCheck]
     penetration: dict
+    rounds: list[SolveRound]
 
     @property
     def status(self) -> str:
@@ -72,20 +88,22 @@ def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     tr = Transcription(model, task, dynamic=True)
     progress = None if quiet else live_line()
     report = solve(_problem(tr, guess.x), task.solver, progress)
-    tr, report, checks = refine(tr, report, progress)
+    tr, report, checks, rounds = refine(tr, report, progress)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
-    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x))
+    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x), rounds)
 
 
 def refine(tr: Transcription, report: SolverReport, progress=None
-           ) -> tuple[Transcription, SolverReport, dict[str, TermCheck]]:
+           ) -> tuple[Transcription, SolverReport, dict[str, TermCheck], list[SolveRound]]:
     """Up to ``discretization.refine`` rounds after a converged solve: where the dense check
     finds an enabled term violated between the nodes, that time becomes a node and the
     problem is solved again from the solution (exact or limited-memory Hessian as asked,
-    from a small barrier parameter). The report adds up every round."""
+    from a small barrier parameter). The report adds up every round; the rounds (the
+    given solve first) keep their own status, iterations and time."""
     task = tr.task
     checks = dense_check(tr, report.x)
+    rounds = [SolveRound(len(tr.times), (), report.status, report.iterations, report.seconds)]
     for _ in range(task.discretization.refine):
         late = sorted({c.time for c in checks.values() if c.enabled and not c.ok and c.time is not None
                        and np.min(np.abs(tr.times - c.time)) > 1e-9})
@@ -96,8 +114,9 @@ def refine(tr: Transcription, report: SolverReport, progress=None
         options = replace(task.solver, start_iterations=0, max_time_s=left,
                           options={"mu_init": 1e-4, **task.solver.options})
         again = solve(_problem(tr, report.x), options, counting_from(progress, report.iterations))
+        rounds.append(SolveRound(len(tr.times), tuple(late), again.status, again.iterations, again.seconds))
         again.iterations += report.iterations
         again.seconds += report.seconds
         report = again
         checks = dense_check(tr, report.x)
-    return tr, report, checks
+    return tr, report, checks, rounds

@@ -30,12 +30,16 @@ def test_failing_times_become_nodes_and_the_rounds_add_up():
                and np.min(np.abs(tr.times - c.time)) > 1e-9}
     assert failing  # the rough posture violates terms between the nodes
     pretend = SolverReport(x, True, "Solve_Succeeded", 7, 0.0, 1.0)
-    new_tr, report, checks = refine(tr, pretend)
+    new_tr, report, checks, rounds = refine(tr, pretend)
     assert set(new_tr.added_times) == failing
     assert all(np.min(np.abs(new_tr.times - t)) < 1e-12 for t in failing)
     assert len(new_tr.times) == len(tr.times) + len(failing)
     assert report.iterations == 7 + 3 and not report.converged  # 3 iterations are not enough: one round only
     assert report.seconds > 1.0 and set(checks) == set(before)
+    first, again = rounds  # each round with its own numbers; the report carries the last status
+    assert (first.nodes, first.status, first.iterations, first.seconds) == (len(tr.times), "Solve_Succeeded", 7, 1.0)
+    assert again.nodes == len(new_tr.times) and set(again.added_times) == failing
+    assert again.iterations == 3 and again.status == report.status == "Maximum_Iterations_Exceeded"
 
 
 def test_no_round_after_a_failed_solve():
@@ -44,8 +48,8 @@ def test_no_round_after_a_failed_solve():
     tr = Transcription(load_model(), task, dynamic=True)
     x = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl))
     failed = SolverReport(x, False, "Maximum_Iterations_Exceeded", 40, 0.0, 1.0)
-    new_tr, report, _ = refine(tr, failed)
-    assert new_tr is tr and report is failed
+    new_tr, report, _, rounds = refine(tr, failed)
+    assert new_tr is tr and report is failed and len(rounds) == 1 and rounds[0].status == failed.status
 
 
 def test_a_refined_transcription_shares_the_node_functions():
