@@ -84,7 +84,10 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
 
 def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     model = load_model(task.model_file)
+    say = (lambda text: None) if quiet else (lambda text: sys.stderr.write(f"  {text}\n"))
+    say("first guess: the kinematic problem …")
     guess = kinematic_first_guess(model, task)
+    say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
     tr = Transcription(model, task, dynamic=True)
     progress = None if quiet else live_line()
     report = solve(_problem(tr, guess.x), task.solver, progress)

@@ -6,6 +6,8 @@ README never goes stale; the assertions hold whether or not the short solve conv
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 from pathlib import Path
@@ -36,12 +38,14 @@ def run(request, tmp_path_factory):
     config = base / request.param
     config.write_text(reduced((EXAMPLES / request.param).read_text()))
     out = base / "run"
-    code = main(["solve", str(config), "--out", str(out), "--quiet"])
-    return code, out, request.param
+    err, said = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(said):
+        code = main(["solve", str(config), "--out", str(out)])
+    return code, out, request.param, err.getvalue() + said.getvalue()
 
 
 def test_run_directory_is_complete_and_honest(run):
-    code, out, _ = run
+    code, out, _, _ = run
     files = {p.name for p in out.iterdir()}
     assert {"summary.json", "motion.csv", "velocities.csv", "accelerations.csv", "torques.csv",
             "contacts.csv", "model.urdf"} <= files
@@ -66,7 +70,7 @@ def test_run_directory_is_complete_and_honest(run):
 
 
 def test_stride_files_follow_the_contract(run):
-    _, out, _ = run
+    _, out, _, _ = run
     summary = json.loads((out / "summary.json").read_text())
     names = [d["name"] for d in summary["dofs"]]
     t, q = read_dof_table(out / "motion.csv", names)
@@ -85,7 +89,7 @@ def test_stride_files_follow_the_contract(run):
 
 def test_torques_are_recomputed_by_an_independent_engine(run):
     """Only the files and Pinocchio: the torques and the ground balancing the body."""
-    _, out, _ = run
+    _, out, _, _ = run
     model = load_model()
     twin = PinTwin(model)
     names = model.dof_names
@@ -106,3 +110,15 @@ def test_torques_are_recomputed_by_an_independent_engine(run):
         ref = twin.rnea(q[k], qd[k], qdd[k], loads)
         assert np.max(np.abs(ref - tau[k])) <= 1e-6 * max(1.0, np.max(np.abs(ref)))
         assert np.max(np.abs(ref[:6])) <= 1e-6 * model.total_mass * 9.81  # the ground balances the body
+
+
+def test_progress_says_each_phase_and_the_outcome(run):
+    """Not quiet: the first guess's status, the iterations (a line every 25 into a pipe),
+    and the final line with the solver status and the check."""
+    code, out, _, text = run
+    summary = json.loads((out / "summary.json").read_text())
+    first = summary["first_guess"]
+    assert f"first guess: {first['solver_status']}, {first['iterations']} iterations" in text
+    assert re.search(r"iter +0 +objective", text) and re.search(r"iter +25 +objective", text)
+    assert f"({summary['solver_status']}), {summary['iterations']} iterations" in text
+    assert ("check passed" in text) == summary["check_ok"]

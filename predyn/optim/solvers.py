@@ -12,7 +12,7 @@ import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, TextIO
 
 import casadi as ca
 import numpy as np
@@ -265,9 +265,11 @@ def counting_from(progress: Progress | None, done: int) -> Progress | None:
     return lambda iteration, objective, infeasibility: progress(done + iteration, objective, infeasibility)
 
 
-def live_line(stream=sys.stderr, every: int = 25) -> Progress:
-    """A progress reporter: on a terminal it rewrites one line; into a file or pipe it
-    writes a line every ``every`` iterations (a log stays readable)."""
+def live_line(stream: TextIO | None = None, every: int = 25) -> Progress:
+    """A progress reporter on ``stream`` (default: the standard error at the call): on a
+    terminal it rewrites one line; into a file or pipe it writes a line every ``every``
+    iterations (a log stays readable)."""
+    stream = sys.stderr if stream is None else stream
     terminal = stream.isatty()
 
     def report(iteration: int, objective: float, infeasibility: float) -> None:
