@@ -60,6 +60,7 @@ def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
     q, qd, qdd = tr.profiles(x, times)
     kinds = [tr.kind_at(t, k == 0) for k, t in enumerate(times)]
     out: dict[str, TermCheck] = {}
+    units: dict[str, set[str]] = {}
     for kind, (_, check_fn) in tr.functions.items():
         idx = [k for k, kk in enumerate(kinds) if kk == kind]
         if not idx:
@@ -68,15 +69,15 @@ def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
         shares = np.array([[tr.plan.trailing_share(times[k]) for k in idx]])
         values = np.asarray(check_fn.map(len(idx))(q[idx].T, qd[idx].T, qdd[idx].T, shares))
         for r, row in enumerate(rows):
+            units.setdefault(row.term, set()).add(row.unit)
             v = values[r]
             viol = np.maximum(row.true_lower - v, 0) + np.maximum(v - row.true_upper, 0)
             k = int(np.argmax(viol))
             _record(out, row.term, row.term in tr.task.terms, float(viol[k]), row.unit, times[idx[k]], row.label)
     _linear_checks(tr, x, times, q, out)
     for term, check in out.items():  # nothing violated: name every unit the term's rows use
-        units = sorted({row.unit for b in tr.builders.values() for row in b.rows if row.term == term})
-        if check.worst == 0.0 and len(units) > 1:
-            check.unit = " or ".join(units)
+        if check.worst == 0.0 and len(units.get(term, ())) > 1:
+            check.unit = " or ".join(sorted(units[term]))
     return out
 
 

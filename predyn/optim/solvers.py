@@ -52,6 +52,11 @@ class Problem:
     derivatives: dict[str, ca.Function] | None = None  # nlpsol's grad_f, jac_g, hess_lag; None: CasADi's AD
 
 
+def infeasibility(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
+    """Largest violation of lbg ≤ g ≤ ubg (scaled units; 0 when there are no rows)."""
+    return float(np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), initial=0.0))
+
+
 class _IterationCallback(ca.Callback):
     """Called by CasADi's NLP solvers after each iteration: reports objective and infeasibility.
 
@@ -92,8 +97,7 @@ class _IterationCallback(ca.Callback):
             self.iteration += 1
             return [0]
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
-        infeasibility = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
-        self.report(self.iteration, float(arg[ca.nlpsol_out().index("f")]), infeasibility)
+        self.report(self.iteration, float(arg[ca.nlpsol_out().index("f")]), infeasibility(g, self.lbg, self.ubg))
         self.iteration += 1
         return [0]
 
@@ -244,12 +248,11 @@ def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | N
     majors = re.findall(r"No\. of major iterations\s+(\d+)", text)
     iterations = int(majors[-1]) if majors else 0
     x_opt = np.asarray(result.GetSolution(x))
+    objective = float(f_fun(x_opt)[0])
     if progress is not None:  # SNOPT gives no per-iteration hook through Drake: one line at the end
-        g = np.asarray(g_fun(x_opt)[0]).ravel()
-        progress(iterations, float(f_fun(x_opt)[0]),
-                 float(np.max(np.maximum(problem.lbg - g, 0) + np.maximum(g - problem.ubg, 0), initial=0.0)))
+        progress(iterations, objective, infeasibility(np.asarray(g_fun(x_opt)[0]).ravel(), problem.lbg, problem.ubg))
     # SNOPT info 1: optimality conditions satisfied (the only "converged")
-    return SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, float(f_fun(x_opt)[0]), seconds)
+    return SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, objective, seconds)
 
 
 def solve(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:

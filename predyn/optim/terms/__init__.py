@@ -1,7 +1,8 @@
 """The constraint terms of the stair step, each switchable by name in the task file.
 
 Node terms add rows to a :class:`~predyn.optim.node.NodeBuilder`; ``joint_limits``
-bounds the control points of the joint DOFs and is a row per node for the global ones; ``symmetry`` and ``arm_leg_coupling`` are linear in them
+bounds the control points of the joint DOFs and is a row per node for the global ones;
+``symmetry`` and ``arm_leg_coupling`` are linear in the control points
 (:mod:`predyn.optim.terms.linear`).
 """
 
