@@ -38,7 +38,8 @@ class NodeKindDerivatives:
         self.z = ca.SX.sym("z", N_PARTS * n_joint)
         self.p = ca.SX.sym("p", node.size1_in(4) + 1)
         q, qd, qdd = root(self.z[:n_joint], self.z[n_joint:2 * n_joint], self.z[2 * n_joint:])
-        self.g, self.r = node(q, qd, qdd, self.p[0], self.p[1:])
+        # the stance root and the node share subexpressions once composed: merge them
+        self.g, self.r = ca.cse(node(q, qd, qdd, self.p[0], self.p[1:]))
         self.f = ca.sumsqr(self.r)
         self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, self.f])  # → (g (rows,), f)
 

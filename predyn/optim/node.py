@@ -163,8 +163,8 @@ class NodeBuilder:
         ‖r‖²); check function: q, qd, qdd, share → rows)."""
         ins = [self.q, self.qd, self.qdd, self.share]
         names = ["q", "qd", "qdd", "share"]
-        rows = ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1)
-        nlp = ca.Function(name, ins + [self.reference], [rows, self.residuals], names + ["q_ref"], ["g", "r"])
-        check = ca.Function(name + "_check", ins, [ca.vertcat(*self.check_exprs) if self.check_exprs else ca.SX(0, 1)],
-                            names, ["g"])
+        rows, residuals = ca.cse([ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1), self.residuals])
+        nlp = ca.Function(name, ins + [self.reference], [rows, residuals], names + ["q_ref"], ["g", "r"])
+        check_rows = ca.cse(ca.vertcat(*self.check_exprs) if self.check_exprs else ca.SX(0, 1))
+        check = ca.Function(name + "_check", ins, [check_rows], names, ["g"])
         return nlp, check
