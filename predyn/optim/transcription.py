@@ -64,7 +64,7 @@ class Transcription:
     def refined(self, times: tuple[float, ...]) -> Transcription:
         """The same problem with nodes added at ``times`` (s). What a node kind computes does
         not depend on the node times, so the new transcription shares this one's node
-        builders, functions and derivatives (building their SX derivatives takes ≈ 8 s)."""
+        builders, functions and derivatives (building their SX derivatives takes ≈ 4 s)."""
         new = replace(self, added_times=self.added_times + tuple(times))
         if set(new.builders) == set(self.builders):
             new.builders = self.builders
