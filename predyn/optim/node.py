@@ -160,7 +160,9 @@ class NodeBuilder:
 
     def function(self, name: str) -> tuple[ca.Function, ca.Function]:
         """(nlp function: q, qd, qdd, share, q_ref → rows g, objective residuals r (integrand
-        ‖r‖²); check function: q, qd, qdd, share → rows)."""
+        ‖r‖²); check function: q, qd, qdd, share → rows). Common subexpressions are merged
+        (``ca.cse``): the torques and the ground reaction repeat the same inverse dynamics,
+        which halves every derivative built from these."""
         ins = [self.q, self.qd, self.qdd, self.share]
         names = ["q", "qd", "qdd", "share"]
         rows, residuals = ca.cse([ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1), self.residuals])
