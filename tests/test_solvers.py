@@ -49,3 +49,24 @@ def test_snopt_reports_its_own_status_and_major_iterations():
     assert abs(report.x @ report.x - 1.5) < 1e-7
     limited = solve(_rosenbrock_on_a_disc(), _options(name="snopt", max_iterations=2))
     assert not limited.converged and limited.status == "SNOPT info 32" and limited.iterations == 2
+
+
+def _chain_of_discs(n: int = 6) -> Problem:
+    """Σ (x_i − 1)² with each neighbouring pair on a disc: a sparse (banded) Jacobian."""
+    x = ca.MX.sym("x", n)
+    g = ca.vertcat(*[x[i] ** 2 + x[i + 1] ** 2 for i in range(n - 1)])
+    nlp = {"x": x, "f": ca.sumsqr(x - 1), "g": g}
+    return Problem(nlp, np.zeros(n), np.full(n, -5.0), np.full(n, 5.0), np.full(n - 1, -np.inf), np.full(n - 1, 1.0))
+
+
+def test_snopt_is_given_the_jacobians_sparsity_and_solves_with_it():
+    pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
+    from predyn.optim.solvers import drake_program
+    problem = _chain_of_discs()
+    prog, *_ = drake_program(problem)
+    (binding,) = prog.generic_constraints()
+    pattern = sorted(binding.evaluator().gradient_sparsity_pattern())
+    assert pattern == sorted((i, j) for i in range(5) for j in (i, i + 1))  # 10 of 30 entries
+    report = solve(problem, _options(name="snopt"))
+    assert report.converged and report.status == "SNOPT info 1"
+    np.testing.assert_allclose(report.x, np.sqrt(0.5), atol=1e-6)  # every pair on its circle, equal by symmetry

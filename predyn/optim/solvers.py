@@ -190,54 +190,69 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
                         float(result["f"]), seconds, lam)
 
 
-def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
-    """SNOPT (the seed's solver) through Drake's MathematicalProgram, fed CasADi's exact derivatives."""
+def _import_drake():
     try:
-        from pydrake.solvers import CommonSolverOption, MathematicalProgram, SnoptSolver
-        from pydrake.solvers import SolverOptions as DrakeOptions
+        import pydrake.solvers as drake
     except ImportError:
         raise InputError("solver.name", "", "'snopt' needs Drake: install the optional extra "
                          "(uv sync --extra snopt, or pip install 'predyn[snopt]')") from None
+    return drake
+
+
+def drake_program(problem: Problem) -> tuple:
+    """(Drake MathematicalProgram, its variables x, f_fun: x → (f, ∇f), g_fun: x → (g, ∂g/∂x))
+    of the NLP, with the same derivative functions IPOPT gets and the Jacobian's sparsity
+    pattern declared (SNOPT factorizes its nonzeros only)."""
+    drake = _import_drake()
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
     x_sym = problem.nlp["x"]
-    if problem.derivatives is not None:  # the same derivative functions IPOPT gets
+    if problem.derivatives is not None:
         f_fun = ca.Function("f", [x_sym], problem.derivatives["grad_f"](x_sym, ca.MX(0, 1)))
         g_fun = ca.Function("g", [x_sym], problem.derivatives["jac_g"](x_sym, ca.MX(0, 1)))
     else:
         f_fun = ca.Function("f", [x_sym], [problem.nlp["f"], ca.gradient(problem.nlp["f"], x_sym)])
         g_fun = ca.Function("g", [x_sym], [problem.nlp["g"], ca.jacobian(problem.nlp["g"], x_sym)])
-    prog = MathematicalProgram()
-    x = prog.NewContinuousVariables(problem.x0.size, "x")
-    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-    def _chain(values, jac, x_ad):
+    def chain(values: np.ndarray, jac: np.ndarray, x_ad: np.ndarray) -> np.ndarray:
+        """Values with their derivatives w.r.t. what x_ad is differentiated by (for SNOPT: x
+        itself, an identity the product is skipped for)."""
         dx = ExtractGradient(x_ad)
-        out = InitializeAutoDiff(values.reshape(-1, 1), jac @ dx)
-        return out.reshape(-1)
+        identity = dx.shape == (x_ad.size, x_ad.size) and np.array_equal(dx, np.eye(x_ad.size))
+        return InitializeAutoDiff(values.reshape(-1, 1), jac if identity else jac @ dx).reshape(-1)
 
     def cost(x_ad):
-        xv = ExtractValue(x_ad).ravel()
-        f, grad = f_fun(xv)
-        return _chain(np.array([float(f)]), np.asarray(grad).reshape(1, -1), x_ad)[0]
+        f, grad = f_fun(ExtractValue(x_ad).ravel())
+        return chain(np.array([float(f)]), np.asarray(grad).reshape(1, -1), x_ad)[0]
 
     def constraint(x_ad):
-        xv = ExtractValue(x_ad).ravel()
-        g, jac = g_fun(xv)
-        return _chain(np.asarray(g).ravel(), np.asarray(ca.densify(jac)), x_ad)
+        g, jac = g_fun(ExtractValue(x_ad).ravel())
+        return chain(np.asarray(g).ravel(), np.asarray(ca.densify(jac)), x_ad)
 
+    prog = drake.MathematicalProgram()
+    x = prog.NewContinuousVariables(problem.x0.size, "x")
     prog.AddCost(cost, vars=x)
-    prog.AddConstraint(constraint, problem.lbg, problem.ubg, vars=x)
+    binding = prog.AddConstraint(constraint, problem.lbg, problem.ubg, vars=x)
+    rows, cols = g_fun.sparsity_out(1).get_triplet()
+    binding.evaluator().SetGradientSparsityPattern(list(zip(rows, cols)))
     prog.AddBoundingBoxConstraint(problem.lbx, problem.ubx, x)
     prog.SetInitialGuess(x, problem.x0)
-    solver = SnoptSolver()
+    return prog, x, f_fun, g_fun
+
+
+def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
+    """SNOPT (the seed's solver) through Drake's MathematicalProgram, fed CasADi's exact derivatives."""
+    drake = _import_drake()
+    prog, x, f_fun, g_fun = drake_program(problem)
+    solver = drake.SnoptSolver()
     if not solver.available():
         raise InputError("solver.name", "", "this Drake build has no SNOPT")
-    drake_opts = DrakeOptions()
+    drake_opts = drake.SolverOptions()
     drake_opts.SetOption(solver.solver_id(), "Major iterations limit", options.max_iterations)
     drake_opts.SetOption(solver.solver_id(), "Major optimality tolerance", options.tolerance)
     drake_opts.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "snopt.out"  # SNOPT's own print file: where its iteration count is
-        drake_opts.SetOption(CommonSolverOption.kPrintFileName, str(log))
+        drake_opts.SetOption(drake.CommonSolverOption.kPrintFileName, str(log))
         for key, value in options.options.items():
             drake_opts.SetOption(solver.solver_id(), key, value)
         start = time.perf_counter()
