@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from predyn.dynamics.kinematics import link_point
+from predyn.dynamics.kinematics import link_poses, point_position
 from predyn.model.schema import Model
 from predyn.task.config import StairTask
 
@@ -72,8 +72,9 @@ def foot_targets(model: Model, task: StairTask, foot: str, tread: int) -> dict[s
     The toe tip stops ``toe_setback`` before the next riser; the feet are ``step_width``
     apart (default: as in standing).
     """
-    q = standing_q(model)
-    points = {fp.name: link_point(model, q, fp.link, fp.offset).ravel() for fp in model.foot_points if fp.foot == foot}
+    poses = link_poses(model, standing_q(model))
+    points = {fp.name: point_position(poses[model.index(fp.link)], fp.offset).ravel()
+              for fp in model.foot_points if fp.foot == foot}
     toe = points[f"toe_{foot}"]
     geo = geometry(task)
     width = task.motion.step_width
