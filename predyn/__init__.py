@@ -9,7 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 # CasADi's OpenBLAS (under IPOPT's MUMPS) would spin its idle threads for long after each
 # call, on the cores CasADi's own threads evaluate the node Hessians on: let them sleep
 # almost at once (2^4 cycles). Read when the library loads; a user's value is kept.
-# Measured on the default solve: 63.5 → 61.8 s (README, Speed).
+# Measured: the default benchmark 66.9 → 64.3 s, system time 28 → 3 s (README, Speed).
 os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 
 try:

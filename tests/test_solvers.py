@@ -32,9 +32,7 @@ def test_two_phase_counts_both_phases_and_reports_the_last_status():
     assert report.converged and report.status == "Solve_Succeeded"
     assert report.iterations > 4
     assert seen == list(range(report.iterations + 1))  # one running count over both phases, each iterate once
-    # the disc excludes (1, 1) (x·x = 2): the optimum is on its edge, to IPOPT's
-    # complementarity tolerance (the interior-point iterate stays 4e-7 inside it here)
-    assert abs(report.x @ report.x - 1.5) < 1e-6
+    assert abs(report.x @ report.x - 1.5) < 1e-7  # the disc excludes (1, 1): the optimum is on its edge
 
 
 def test_an_iteration_limit_is_not_reported_as_convergence():

@@ -34,10 +34,6 @@ class SolverReport:
     seconds: float
     multipliers: tuple[np.ndarray, np.ndarray] | None = None  # (λ_g, λ_x) where the solver gives them
 
-# IPOPT's limited-memory start phase: there its barrier update is adaptive, and the LOQO
-# rule picks the barrier parameter in closed form where the default quality function
-# solves the KKT system again (README, Speed: 14 % less dynamic-solve time over five cases)
-LIMITED_MEMORY_START = {"mu_oracle": "loqo"}
 # IPOPT options that restart an interior point close to where a previous solve stopped
 WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
@@ -154,8 +150,7 @@ def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | 
 
 
 def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | None) -> SolverReport:
-    start = replace(options, hessian="limited-memory", max_iterations=options.start_iterations,
-                    options={**LIMITED_MEMORY_START, **options.options})
+    start = replace(options, hessian="limited-memory", max_iterations=options.start_iterations)
     first = _solve_once(problem, start, progress)
     if first.converged:
         return first
