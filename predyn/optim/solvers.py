@@ -191,6 +191,7 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
 
 
 def _import_drake():
+    """``pydrake.solvers``, or the message that says how to install it (exit code 2)."""
     try:
         import pydrake.solvers as drake
     except ImportError:
@@ -199,7 +200,7 @@ def _import_drake():
     return drake
 
 
-def drake_program(problem: Problem) -> tuple:
+def drake_program(problem: Problem) -> tuple[object, np.ndarray, ca.Function, ca.Function]:
     """(Drake MathematicalProgram, its variables x, f_fun: x → (f, ∇f), g_fun: x → (g, ∂g/∂x))
     of the NLP, with the same derivative functions IPOPT gets and the Jacobian's sparsity
     pattern declared (SNOPT factorizes its nonzeros only)."""
