@@ -70,3 +70,16 @@ def test_snopt_is_given_the_jacobians_sparsity_and_solves_with_it():
     report = solve(problem, _options(name="snopt"))
     assert report.converged and report.status == "SNOPT info 1"
     np.testing.assert_allclose(report.x, np.sqrt(0.5), atol=1e-6)  # every pair on its circle, equal by symmetry
+
+
+@pytest.mark.parametrize("given, expected", [(None, "4"), ("30", "30")])
+def test_importing_predyn_lets_openblas_threads_sleep_unless_the_user_chose(given, expected):
+    import os
+    import subprocess
+    import sys
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    if given is not None:
+        env["OPENBLAS_THREAD_TIMEOUT"] = given
+    out = subprocess.run([sys.executable, "-c", "import predyn, os; print(os.environ['OPENBLAS_THREAD_TIMEOUT'])"],
+                         env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == expected
