@@ -4,6 +4,10 @@ says what it says."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -74,9 +78,6 @@ def test_snopt_is_given_the_jacobians_sparsity_and_solves_with_it():
 
 @pytest.mark.parametrize("given, expected", [(None, "4"), ("30", "30")])
 def test_importing_predyn_lets_openblas_threads_sleep_unless_the_user_chose(given, expected):
-    import os
-    import subprocess
-    import sys
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
     if given is not None:
         env["OPENBLAS_THREAD_TIMEOUT"] = given
