@@ -214,11 +214,13 @@ def drake_program(problem: Problem) -> tuple[object, np.ndarray, ca.Function, ca
         f_fun = ca.Function("f", [x_sym], [problem.nlp["f"], ca.gradient(problem.nlp["f"], x_sym)])
         g_fun = ca.Function("g", [x_sym], [problem.nlp["g"], ca.jacobian(problem.nlp["g"], x_sym)])
 
+    seed = np.eye(problem.x0.size)  # what SNOPT differentiates by: x itself
+
     def chain(values: np.ndarray, jac: np.ndarray, x_ad: np.ndarray) -> np.ndarray:
         """Values with their derivatives w.r.t. what x_ad is differentiated by (for SNOPT: x
         itself, an identity the product is skipped for)."""
         dx = ExtractGradient(x_ad)
-        identity = dx.shape == (x_ad.size, x_ad.size) and np.array_equal(dx, np.eye(x_ad.size))
+        identity = dx.shape == seed.shape and np.array_equal(dx, seed)
         return InitializeAutoDiff(values.reshape(-1, 1), jac if identity else jac @ dx).reshape(-1)
 
     def cost(x_ad):
