@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.plan import StepPlan
-from predyn.optim.solvers import Problem, SolverReport, counting_from, live_line, solve, solve_casadi
+from predyn.optim.solvers import Problem, SolverReport, live_line, resolve, solve, solve_casadi
 from predyn.optim.transcription import Transcription
 from predyn.task.config import SolverOptions, StairTask
 
@@ -82,28 +83,39 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     return report
 
 
+def _messages(quiet: bool) -> Callable[[str], None]:
+    """Progress messages on the standard error, one line each; on a terminal a message
+    takes the place of the live iteration line, which goes on below it."""
+    if quiet:
+        return lambda text: None
+    clear = "\r\033[K" if sys.stderr.isatty() else ""
+    return lambda text: sys.stderr.write(f"{clear}  {text}\n")
+
+
 def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     model = load_model(task.model_file)
-    say = (lambda text: None) if quiet else (lambda text: sys.stderr.write(f"  {text}\n"))
+    say = _messages(quiet)
     say("first guess: the kinematic problem …")
     guess = kinematic_first_guess(model, task)
     say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
     tr = Transcription(model, task, dynamic=True)
     progress = None if quiet else live_line()
     report = solve(_problem(tr, guess.x), task.solver, progress)
-    tr, report, checks, rounds = refine(tr, report, progress)
+    tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
     return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x), rounds)
 
 
-def refine(tr: Transcription, report: SolverReport, progress=None
+def refine(tr: Transcription, report: SolverReport, progress=None, say: Callable[[str], None] = lambda text: None
            ) -> tuple[Transcription, SolverReport, dict[str, TermCheck], list[SolveRound]]:
     """Up to ``discretization.refine`` rounds after a converged solve: where the dense check
     finds an enabled term violated between the nodes, that time becomes a node and the
-    problem is solved again from the solution (exact or limited-memory Hessian as asked,
-    from a small barrier parameter). The report adds up every round; the rounds (the
-    given solve first) keep their own status, iterations and time."""
+    problem is solved again from the solution (IPOPT restarts warm, with the solution's
+    multipliers; see :func:`~predyn.optim.solvers.resolve`). A round that does not
+    converge is recorded and the last converged motion kept, with its own nodes and check.
+    The report adds up every round; the rounds (the given solve first) keep their own
+    status, iterations and time."""
     task = tr.task
     checks = dense_check(tr, report.x)
     rounds = [SolveRound(len(tr.times), (), report.status, report.iterations, report.seconds)]
@@ -113,13 +125,33 @@ def refine(tr: Transcription, report: SolverReport, progress=None
         left = task.solver.max_time_s - report.seconds
         if not report.converged or not late or left <= 0:
             break
-        tr = tr.refined(tuple(late))
-        options = replace(task.solver, start_iterations=0, max_time_s=left,
-                          options={"mu_init": 1e-4, **task.solver.options})
-        again = solve(_problem(tr, report.x), options, counting_from(progress, report.iterations))
-        rounds.append(SolveRound(len(tr.times), tuple(late), again.status, again.iterations, again.seconds))
+        finer = tr.refined(tuple(late))
+        say(f"refinement {len(rounds)}: " + "; ".join(
+            f"{c.term} {c.worst:.3g} {c.unit} past its bound at t = {c.time:.4f} s ({c.where})"
+            for c in checks.values() if c.enabled and not c.ok and c.time in late) + " — nodes there, solving again")
+        options = replace(task.solver, max_time_s=left)
+        again = resolve(_problem(finer, report.x), options, carried_multipliers(tr, finer, report.multipliers),
+                        progress, report.iterations)
+        rounds.append(SolveRound(len(finer.times), tuple(late), again.status, again.iterations, again.seconds))
+        if not again.converged:  # keep the converged motion; count the failed round's work
+            say(f"refinement {len(rounds) - 1}: {again.status}; the motion of the last converged solve is kept")
+            report = replace(report, iterations=report.iterations + again.iterations,
+                             seconds=report.seconds + again.seconds)
+            break
         again.iterations += report.iterations
         again.seconds += report.seconds
-        report = again
+        tr, report = finer, again
         checks = dense_check(tr, report.x)
     return tr, report, checks, rounds
+
+
+def carried_multipliers(tr: Transcription, finer: Transcription,
+                        multipliers: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """(λ_g, λ_x) of ``tr``'s solution laid onto the rows of its refinement ``finer``: each
+    row keeps its multiplier (same term, label and time); the added nodes' rows start at 0."""
+    if multipliers is None:
+        return None
+    lam_g, lam_x = multipliers
+    old = {row: i for i, row in enumerate(tr.nlp()[3])}
+    new = np.array([lam_g[old[row]] if row in old else 0.0 for row in finer.nlp()[3]])
+    return new, lam_x

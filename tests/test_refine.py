@@ -1,5 +1,6 @@
 """Refinement: a time where the dense check finds a term violated becomes a node, and the
-problem is solved again from the solution; the report adds the rounds up."""
+problem is solved again from the solution and its multipliers; the report adds the rounds
+up, and a round that fails leaves the converged motion in place."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from predyn.optim.check import dense_check
 from predyn.optim.guess import rough_posture
 from predyn.optim.solvers import SolverReport
 from predyn.optim.transcription import Transcription
-from predyn.study import refine
+from predyn.study import carried_multipliers, refine
 from predyn.task.config import Discretization, read_task
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
@@ -30,16 +31,36 @@ def test_failing_times_become_nodes_and_the_rounds_add_up():
                and np.min(np.abs(tr.times - c.time)) > 1e-9}
     assert failing  # the rough posture violates terms between the nodes
     pretend = SolverReport(x, True, "Solve_Succeeded", 7, 0.0, 1.0)
-    new_tr, report, checks, rounds = refine(tr, pretend)
-    assert set(new_tr.added_times) == failing
-    assert all(np.min(np.abs(new_tr.times - t)) < 1e-12 for t in failing)
-    assert len(new_tr.times) == len(tr.times) + len(failing)
-    assert report.iterations == 7 + 3 and not report.converged  # 3 iterations are not enough: one round only
-    assert report.seconds > 1.0 and set(checks) == set(before)
-    first, again = rounds  # each round with its own numbers; the report carries the last status
+    said: list[str] = []
+    kept_tr, report, checks, rounds = refine(tr, pretend, None, said.append)
+    assert said[0].startswith("refinement 1: ") and "solving again" in said[0]
+    assert all(f"{c.term} " in said[0] for c in before.values() if c.enabled and not c.ok and c.time in failing)
+    assert "Maximum_Iterations_Exceeded" in said[1] and "kept" in said[1]
+    first, again = rounds  # each round with its own numbers
     assert (first.nodes, first.status, first.iterations, first.seconds) == (len(tr.times), "Solve_Succeeded", 7, 1.0)
-    assert again.nodes == len(new_tr.times) and set(again.added_times) == failing
-    assert again.iterations == 3 and again.status == report.status == "Maximum_Iterations_Exceeded"
+    assert set(again.added_times) == failing and again.nodes == len(tr.times) + len(failing)
+    assert again.iterations == 3 and again.status == "Maximum_Iterations_Exceeded"
+    # 3 iterations are not enough: the round is recorded, the converged motion kept with its nodes and check
+    assert kept_tr is tr and report.status == "Solve_Succeeded" and report.converged
+    assert np.array_equal(report.x, x) and report.iterations == 7 + 3 and report.seconds > 1.0
+    assert {k: c.worst for k, c in checks.items()} == {k: c.worst for k, c in before.items()}
+
+
+def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_zero():
+    task = read_task(EXAMPLE)
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4))
+    tr = Transcription(load_model(), task, dynamic=True)
+    finer = tr.refined((0.123,))
+    old, new = tr.nlp()[3], finer.nlp()[3]
+    lam_g, lam_x = np.arange(1.0, len(old) + 1.0), np.arange(tr.n_x, dtype=float)
+    carried, carried_x = carried_multipliers(tr, finer, (lam_g, lam_x))
+    assert carried.shape == (len(new),) and carried_x is lam_x
+    added = [i for i, row in enumerate(new) if row.time is not None and abs(row.time - 0.123) < 1e-12]
+    assert added and np.all(carried[added] == 0.0)
+    kept = [i for i in range(len(new)) if i not in set(added)]
+    assert sorted(carried[kept]) == sorted(lam_g)  # every old row's multiplier lands on its own row once
+    assert all(old[int(carried[i]) - 1] == new[i] for i in kept)
+    assert carried_multipliers(tr, finer, None) is None
 
 
 def test_no_round_after_a_failed_solve():

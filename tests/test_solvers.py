@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from predyn.optim.solvers import Problem, solve, solve_casadi
+from predyn.optim.solvers import Problem, resolve, solve, solve_casadi
 from predyn.task.config import SolverOptions
 
 
@@ -42,6 +42,26 @@ def test_two_phase_counts_both_phases_and_reports_the_last_status():
 def test_an_iteration_limit_is_not_reported_as_convergence():
     report = solve_casadi(_rosenbrock_on_a_disc(), _options(hessian="limited-memory", max_iterations=3))
     assert not report.converged and report.status == "Maximum_Iterations_Exceeded"
+
+
+def test_a_warm_restart_from_the_solution_takes_a_few_iterations_and_counts_on():
+    problem = _rosenbrock_on_a_disc()
+    cold = solve_casadi(problem, _options())
+    assert cold.converged and cold.iterations > 10
+    near = Problem(problem.nlp, cold.x + 1e-4, problem.lbx, problem.ubx, problem.lbg, problem.ubg)
+    seen: list[int] = []
+    warm = resolve(near, _options(start_iterations=10), cold.multipliers, lambda it, f, inf: seen.append(it), 40)
+    assert warm.converged and warm.iterations <= 5 and np.allclose(warm.x, cold.x, atol=1e-6)
+    assert seen == list(range(41, 41 + warm.iterations))  # iteration 0 is the solution already reported
+
+
+def test_a_restart_without_multipliers_or_with_another_solver_is_a_plain_solve():
+    problem = _rosenbrock_on_a_disc()
+    for options, multipliers in ((_options(), None), (_options(name="sqpmethod"), (np.zeros(1), np.zeros(2)))):
+        seen: list[int] = []
+        report = resolve(problem, options, multipliers, lambda it, f, inf: seen.append(it), 40)
+        assert report.converged and abs(report.x @ report.x - 1.5) < 1e-6  # sqpmethod stops about at its 1e-7 primal tolerance
+        assert seen[0] == 40  # counting on from the earlier iterations
 
 
 def test_snopt_reports_its_own_status_and_major_iterations():

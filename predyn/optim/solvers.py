@@ -155,12 +155,25 @@ def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | No
     if first.converged:
         return first
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
-                   max_iterations=max(options.max_iterations - first.iterations, 1),
-                   options={**WARM_START, **options.options})
-    second = _solve_once(replace(problem, x0=first.x), rest, progress, first.multipliers, first.iterations)
+                   max_iterations=max(options.max_iterations - first.iterations, 1))
+    second = resolve(replace(problem, x0=first.x), rest, first.multipliers, progress, first.iterations)
     second.iterations += first.iterations
     second.seconds += first.seconds
     return second
+
+
+def resolve(problem: Problem, options: SolverOptions, multipliers: tuple[np.ndarray, np.ndarray] | None,
+            progress: Progress | None = None, counted: int = 0) -> SolverReport:
+    """The problem solved again from near a solution (``problem.x0``), without a
+    limited-memory start. IPOPT given ``multipliers`` (λ_g, λ_x) restarts warm: those
+    multipliers, a small barrier parameter, the iterate barely pushed off its bounds
+    (:data:`WARM_START`). Other solvers, or none given: a plain solve from x0.
+    ``counted`` iterations came before (the restart's iteration 0 is not reported again)."""
+    options = replace(options, start_iterations=0)
+    if options.name != "ipopt" or multipliers is None:
+        return solve(problem, options, counting_from(progress, counted))
+    warm = replace(options, options={**WARM_START, **options.options})
+    return _solve_once(problem, warm, progress, multipliers, counted)
 
 
 def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,

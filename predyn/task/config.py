@@ -24,7 +24,8 @@ DEFAULT_SMOOTHNESS = 1e-7  # weight of the jerk regularization (see Objective)
 TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "joint_limits": {},
     "torque_limits": {"margin": 0.03},  # share of each limit kept free on the nodes
-    "zmp": {"margin": 0.02, "min_normal_force": 0.05},  # m inside the region on the nodes; share of body weight
+    # m inside the region on the nodes; share of body weight; share kept above it on the nodes
+    "zmp": {"margin": 0.02, "min_normal_force": 0.05, "normal_force_margin": 0.0},
     "soft_impact": {},
     "arm_leg_coupling": {"gain": 0.3},
     "symmetry": {},
@@ -169,7 +170,7 @@ def read_task(path: str | Path) -> StairTask:
         nodes=di.integer("nodes", 31, low=6, high=400),
         check_factor=di.integer("check_factor", 4, low=4, high=50),
         double_support_nodes=di.integer("double_support_nodes", 0, low=0, high=100),
-        refine=di.integer("refine", 2, low=0, high=10),
+        refine=di.integer("refine", 4, low=0, high=10),
     )
     di.done()
 

@@ -64,7 +64,8 @@ def add_zmp(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
     """Normal force pushes (≥ a share of the weight); each foot's CoP inside its support region."""
     force, _ = b.ground_wrench
     w = plan.weight
-    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], np.inf, unit="× body weight")
+    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], np.inf,
+          margin=params["normal_force_margin"], unit="× body weight")
     feet = loaded_feet(b.kind)
     for load, (foot, tread, region) in zip(b.loads, feet):
         fz = force[2]
