@@ -55,6 +55,7 @@ def summary(result: StudyResult) -> dict:
         "n_nodes": len(tr.times),
         "refined_nodes": [float(t) for t in tr.added_times],
         "rounds": [r.as_dict() for r in result.rounds],
+        "motion_round": result.motion_round,
         "max_violation": {name: c.as_dict() for name, c in sorted(result.checks.items())},
         "stair_penetration": result.penetration,
         "dofs": [{"name": d.name, "type": d.kind, "branch": d.branch, "limits": [d.lower, d.upper],

@@ -17,7 +17,7 @@ from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.plan import StepPlan
-from predyn.optim.solvers import Problem, SolverReport, live_line, resolve, solve, solve_casadi
+from predyn.optim.solvers import CONVERGED, Problem, SolverReport, live_line, resolve, solve, solve_casadi
 from predyn.optim.transcription import Transcription
 from predyn.task.config import SolverOptions, StairTask
 
@@ -51,6 +51,13 @@ class StudyResult:
     @property
     def status(self) -> str:
         return "optimal" if self.report.converged else "failed"
+
+    @property
+    def motion_round(self) -> int:
+        """Index in ``rounds`` of the solve whose motion this is: the last one, unless a
+        refinement round did not converge (then the converged one before it)."""
+        last = len(self.rounds) - 1
+        return last - 1 if last > 0 and self.rounds[last].status not in CONVERGED else last
 
     @property
     def check_ok(self) -> bool:

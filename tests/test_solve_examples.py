@@ -57,9 +57,11 @@ def test_run_directory_is_complete_and_honest(run):
     assert ("FAILED" in files) == (not success)
     assert summary["n_dof"] == 55 and summary["iterations"] >= 1
     rounds = summary["rounds"]  # the solve and each refinement round, with its own numbers, add up
-    assert rounds and rounds[-1]["solver_status"] == summary["solver_status"]
+    kept = summary["motion_round"]  # the round whose motion the files hold
+    assert rounds and kept in (len(rounds) - 1, len(rounds) - 2)
+    assert rounds[kept]["solver_status"] == summary["solver_status"]
     assert sum(r["iterations"] for r in rounds) == summary["iterations"]
-    assert sum(len(r["added_times"]) for r in rounds) == len(summary["refined_nodes"])
+    assert sum(len(r["added_times"]) for r in rounds[:kept + 1]) == len(summary["refined_nodes"])
     assert set(summary["max_violation"]) >= {"torque_limits", "zmp", "stair_avoidance", "symmetry",
                                                "self_avoidance", "joint_limits", "soft_impact"}
     if "FAILED" in files:
