@@ -94,6 +94,16 @@ def test_stair_avoidance(tr):
     assert worst(tr, "ss", "stair_avoidance", q) == pytest.approx(cyl.radius, rel=1e-6)
 
 
+def test_stair_avoidance_at_the_strike_keeps_the_cylinders_not_the_treads(tr):
+    edge2 = tr.plan.cylinders()[1]
+    landed = placed(tr, TRAIL, 2, lift=0.01)  # 1 cm above tread 2: the overhanging heel clears edge 2
+    assert worst(tr, "strike", "stair_avoidance", landed) == 0.0
+    assert not any(r.label.endswith("|treads") for r in tr.builders["strike"].rows)
+    heel = tr.plan.target(TRAIL, 2)[f"heel_{TRAIL}"]
+    into = placed(tr, TRAIL, 2, lift=edge2.z - heel[2], shift=(edge2.x - heel[0], 0.0))  # heel on edge 2's axis
+    assert worst(tr, "strike", "stair_avoidance", into) == pytest.approx(edge2.radius, rel=1e-6)
+
+
 def test_self_avoidance(tr):
     q = standing_q(tr.model)
     assert worst(tr, "ss", "self_avoidance", q) == 0.0

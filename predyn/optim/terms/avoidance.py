@@ -48,13 +48,17 @@ def smooth_stair_height(x: ca.SX, plan: StepPlan) -> ca.SX:
 
 def add_stair_avoidance(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
     """The swinging foot clears the stairs (m): its sole points stay outside the cylinders
-    below edges 1 and 2 (seed eq. 12) and above the (smoothed) treads they pass over."""
-    if b.kind != "ss":
+    below edges 1 and 2 (seed eq. 12) and above the (smoothed) treads they pass over. At
+    the strike (t = T) the cylinders hold too, so the swing cannot end inside one (a heel
+    overhanging edge 2 would otherwise meet it only between the last nodes); the forefoot
+    then stands on its tread, which the contact rows hold."""
+    if b.kind not in ("ss", "strike"):
         return
-    for point in SOLE:
-        p = b.point(f"{point}_{TRAIL}")
-        b.add("stair_avoidance", f"{point}_{TRAIL}|treads", p[2] - smooth_stair_height(p[0], plan), 0.0, np.inf,
-              margin=params["margin"], unit="m")
+    if b.kind == "ss":
+        for point in SOLE:
+            p = b.point(f"{point}_{TRAIL}")
+            b.add("stair_avoidance", f"{point}_{TRAIL}|treads", p[2] - smooth_stair_height(p[0], plan), 0.0,
+                  np.inf, margin=params["margin"], unit="m")
     for k, cyl in enumerate(plan.cylinders()):
         for point in SOLE:
             p = b.point(f"{point}_{TRAIL}")
