@@ -1,0 +1,82 @@
+"""Sweep "what if?" variants of the default stair solve: does each converge and pass?
+
+Run: ``python benchmarks/bench_whatif.py [NAME ...] [--list]`` (default: every variant,
+one after another, ≈ 15 min on 2 cores). Each variant is the shipped
+``examples/stair_climb.toml`` with one value changed (or another body from
+``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
+solver's status, the dense check, each round's iterations (the solve, then refinement),
+the dynamic solve time, the effort, and the violated terms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import tempfile
+import time
+from pathlib import Path
+
+from predyn.model.human import build
+from predyn.model.io import model_to_toml
+from predyn.rundir import summary
+from predyn.study import run_study
+from predyn.task.config import read_task
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = ROOT / "examples" / "stair_climb.toml"
+
+# name → (key of the task file → new value) or a body (stature m, mass kg, sex)
+VARIANTS: dict[str, dict[str, str] | tuple[float, float, str]] = {
+    "riser 0.120 m": {"step_height": "0.120"},
+    "riser 0.200 m": {"step_height": "0.200"},
+    "tread 0.220 m": {"step_length": "0.220"},
+    "tread 0.320 m": {"step_length": "0.320"},
+    "0.45 s per step": {"step_time": "0.45"},
+    "0.7 s per step": {"step_time": "0.7"},
+    "double support 0.2": {"double_support": "0.2"},
+    "body 1.60 m 60 kg female": (1.60, 60.0, "female"),
+    "body 1.90 m 95 kg male": (1.90, 95.0, "male"),
+}
+
+
+def variant_config(name: str, folder: Path) -> Path:
+    """The default task file with the variant's change, written into ``folder``."""
+    text = DEFAULT.read_text()
+    change = VARIANTS[name]
+    if isinstance(change, tuple):
+        model = folder / "model.toml"
+        model.write_text(model_to_toml(build(*change)))
+        change = {"file": f'"{model}"'}
+    for key, value in change.items():
+        text, n = re.subn(rf"^{key} = \S+", f"{key} = {value}", text, count=1, flags=re.M)
+        assert n == 1, f"{key} is not in {DEFAULT}"
+    path = folder / "task.toml"
+    path.write_text(text)
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", help="variants to run (default: all; see --list)")
+    ap.add_argument("--list", action="store_true", help="print the variants' names and stop")
+    args = ap.parse_args()
+    if args.list:
+        print("\n".join(VARIANTS))
+        return
+    for name in args.names or list(VARIANTS):
+        with tempfile.TemporaryDirectory() as tmp:
+            task = read_task(variant_config(name, Path(tmp)))
+            start = time.perf_counter()
+            result = run_study(task)
+            wall = time.perf_counter() - start
+            s = summary(result)
+        failing = [f"{k} {c['worst']:.3g} {c['unit']} at t = {c['time']}" for k, c in s["max_violation"].items()
+                   if c["enabled"] and not c["ok"]]
+        rounds = " + ".join(str(r["iterations"]) for r in s["rounds"])
+        print(f"{name:26s} {s['solver_status']:28s} check {'passes' if s['check_ok'] else 'FAILS '}  "
+              f"its {rounds:24s} dynamic {s['solve_time_s']:6.1f} s  wall {wall:6.1f} s  "
+              f"effort {s['objective']:8.1f}  {'; '.join(failing)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
