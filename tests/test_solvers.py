@@ -60,7 +60,8 @@ def test_a_restart_without_multipliers_or_with_another_solver_is_a_plain_solve()
     for options, multipliers in ((_options(), None), (_options(name="sqpmethod"), (np.zeros(1), np.zeros(2)))):
         seen: list[int] = []
         report = resolve(problem, options, multipliers, lambda it, f, inf: seen.append(it), 40)
-        assert report.converged and abs(report.x @ report.x - 1.5) < 1e-6  # sqpmethod stops about at its 1e-7 primal tolerance
+        # sqpmethod stops about at its primal tolerance of 1e-7
+        assert report.converged and abs(report.x @ report.x - 1.5) < 1e-6
         assert seen[0] == 40  # counting on from the earlier iterations
 
 
