@@ -170,7 +170,7 @@ def read_task(path: str | Path) -> StairTask:
         nodes=di.integer("nodes", 31, low=6, high=400),
         check_factor=di.integer("check_factor", 4, low=4, high=50),
         double_support_nodes=di.integer("double_support_nodes", 0, low=0, high=100),
-        refine=di.integer("refine", 4, low=0, high=10),
+        refine=di.integer("refine", 6, low=0, high=10),
     )
     di.done()
 
