@@ -14,6 +14,7 @@ import pytest
 
 from predyn.model.io import load_model
 from predyn.optim.check import dense_check
+from predyn.optim.guess import rough_posture
 from predyn.optim.plan import LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD
 from predyn.optim.root import N_GLOBAL
 from predyn.optim.transcription import Transcription
@@ -157,6 +158,16 @@ def test_zmp_normal_force_margin_tightens_the_nodes_only(tr):
     tighter = dataclasses.replace(task, terms={**task.terms, "zmp": zmp}, all_terms={**task.all_terms, "zmp": zmp})
     tight = normal_force_row(Transcription(tr.model, tighter, dynamic=True))
     assert tight.lower == pytest.approx(0.07) and tight.true_lower == pytest.approx(0.05)
+
+
+def test_the_dense_check_reports_each_unit_of_the_zmp_term(tr):
+    checks = dense_check(tr, tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl)))
+    zmp = checks["zmp"]
+    assert set(zmp.by_unit) == {"m", "× body weight"}  # centre of pressure, normal force
+    assert zmp.worst == max(c.worst for c in zmp.by_unit.values()) and zmp.by_unit[zmp.unit].where == zmp.where
+    assert zmp.by_unit["× body weight"].where == "normal_force"
+    assert set(zmp.as_dict()["by_unit"]) == set(zmp.by_unit)
+    assert not checks["torque_limits"].by_unit and "by_unit" not in checks["torque_limits"].as_dict()
 
 
 @pytest.fixture(scope="module")

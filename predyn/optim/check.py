@@ -8,7 +8,7 @@ exact staircase is reported beside the terms.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,14 +32,19 @@ class TermCheck:
     time: float | None
     where: str
     tolerance: float
+    by_unit: dict[str, TermCheck] = field(default_factory=dict)  # a term whose rows use several units: each one's
 
     @property
     def ok(self) -> bool:
         return self.worst <= self.tolerance
 
     def as_dict(self) -> dict:
-        return {"enabled": self.enabled, "worst": self.worst, "unit": self.unit, "time": self.time,
-                "where": self.where, "tolerance": self.tolerance, "ok": self.ok}
+        out = {"enabled": self.enabled, "worst": self.worst, "unit": self.unit, "time": self.time,
+               "where": self.where, "tolerance": self.tolerance, "ok": self.ok}
+        if self.by_unit:
+            out["by_unit"] = {u: {"worst": c.worst, "time": c.time, "where": c.where, "ok": c.ok}
+                              for u, c in self.by_unit.items()}
+        return out
 
 
 def check_times(tr: Transcription) -> np.ndarray:
@@ -47,11 +52,13 @@ def check_times(tr: Transcription) -> np.ndarray:
     return np.linspace(0.0, tr.plan.step_time, n)
 
 
-def _record(out: dict, term: str, enabled: bool, value: float, unit: str, t, where: str) -> None:
+def _record(out: dict, term: str, enabled: bool, value: float, unit: str, t, where: str, key=None) -> None:
+    """Keep the worse of ``out[key]`` (default key: the term) and this value."""
+    key = term if key is None else key
     tol = GEOMETRIC_TOLERANCE if term in GEOMETRIC else TOLERANCE
-    best = out.get(term)
+    best = out.get(key)
     if best is None or value > best.worst:
-        out[term] = TermCheck(term, enabled, float(max(value, 0.0)), unit, None if t is None else float(t), where, tol)
+        out[key] = TermCheck(term, enabled, float(max(value, 0.0)), unit, None if t is None else float(t), where, tol)
 
 
 def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
@@ -61,6 +68,7 @@ def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
     kinds = [tr.kind_at(t, k == 0) for k, t in enumerate(times)]
     out: dict[str, TermCheck] = {}
     units: dict[str, set[str]] = {}
+    per_unit: dict[tuple[str, str], TermCheck] = {}
     for kind, (_, check_fn) in tr.functions.items():
         idx = [k for k, kk in enumerate(kinds) if kk == kind]
         if not idx:
@@ -73,11 +81,15 @@ def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
             v = values[r]
             viol = np.maximum(row.true_lower - v, 0) + np.maximum(v - row.true_upper, 0)
             k = int(np.argmax(viol))
-            _record(out, row.term, row.term in tr.task.terms, float(viol[k]), row.unit, times[idx[k]], row.label)
+            for store, key in ((out, None), (per_unit, (row.term, row.unit))):
+                _record(store, row.term, row.term in tr.task.terms, float(viol[k]), row.unit, times[idx[k]],
+                        row.label, key)
     _linear_checks(tr, x, times, q, out)
-    for term, check in out.items():  # nothing violated: name every unit the term's rows use
-        if check.worst == 0.0 and len(units.get(term, ())) > 1:
-            check.unit = " or ".join(sorted(units[term]))
+    for term, check in out.items():  # rows in several units (zmp: m and body weights): each unit's worst too
+        if len(units.get(term, ())) > 1:
+            check.by_unit = {u: per_unit[(term, u)] for u in sorted(units[term])}
+            if check.worst == 0.0:  # nothing violated: name every unit the term's rows use
+                check.unit = " or ".join(sorted(units[term]))
     return out
 
 
