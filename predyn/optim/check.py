@@ -32,7 +32,7 @@ class TermCheck:
     time: float | None
     where: str
     tolerance: float
-    by_unit: dict[str, TermCheck] = field(default_factory=dict)  # a term whose rows use several units: each one's
+    by_unit: dict[str, TermCheck] = field(default_factory=dict)  # rows in several units: each unit's worst
 
     @property
     def ok(self) -> bool:
@@ -52,7 +52,8 @@ def check_times(tr: Transcription) -> np.ndarray:
     return np.linspace(0.0, tr.plan.step_time, n)
 
 
-def _record(out: dict, term: str, enabled: bool, value: float, unit: str, t, where: str, key=None) -> None:
+def _record(out: dict, term: str, enabled: bool, value: float, unit: str, t, where: str,
+            key: str | tuple[str, str] | None = None) -> None:
     """Keep the worse of ``out[key]`` (default key: the term) and this value."""
     key = term if key is None else key
     tol = GEOMETRIC_TOLERANCE if term in GEOMETRIC else TOLERANCE
