@@ -127,15 +127,16 @@ def refine(tr: Transcription, report: SolverReport, progress=None, say: Callable
     checks = dense_check(tr, report.x)
     rounds = [SolveRound(len(tr.times), (), report.status, report.iterations, report.seconds)]
     for _ in range(task.discretization.refine):
-        late = sorted({c.time for c in checks.values() if c.enabled and not c.ok and c.time is not None
-                       and np.min(np.abs(tr.times - c.time)) > 1e-9})
+        between = [c for c in checks.values() if c.enabled and not c.ok and c.time is not None
+                   and np.min(np.abs(tr.times - c.time)) > 1e-9]  # violated away from every node
+        late = sorted({c.time for c in between})
         left = task.solver.max_time_s - report.seconds
         if not report.converged or not late or left <= 0:
             break
         finer = tr.refined(tuple(late))
         say(f"refinement {len(rounds)}: " + "; ".join(
-            f"{c.term} {c.worst:.3g} {c.unit} past its bound at t = {c.time:.4f} s ({c.where})"
-            for c in checks.values() if c.enabled and not c.ok and c.time in late) + " — nodes there, solving again")
+            f"{c.term} {c.worst:.3g} {c.unit} past its bound at t = {c.time:.4f} s ({c.where})" for c in between)
+            + " — nodes there, solving again")
         options = replace(task.solver, max_time_s=left)
         again = resolve(_problem(finer, report.x), options, carried_multipliers(tr, finer, report.multipliers),
                         progress, report.iterations)
