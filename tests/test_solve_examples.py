@@ -124,3 +124,18 @@ def test_progress_says_each_phase_and_the_outcome(run):
     assert re.search(r"iter +0 +objective", text) and re.search(r"iter +25 +objective", text)
     assert f"({summary['solver_status']}), {summary['iterations']} iterations" in text
     assert ("check passed" in text) == summary["check_ok"]
+
+
+def test_sqpmethod_solves_the_stair_problem_and_reports_its_own_status(tmp_path):
+    """CasADi's SQP method gets the same NLP and derivatives as IPOPT (they used to be
+    refused as unknown options) and says itself that 3 iterations did not converge."""
+    text = reduced((EXAMPLES / "stair_climb.toml").read_text()).replace('name = "ipopt"', 'name = "sqpmethod"')
+    text = re.sub(r"^max_iterations = .*$", "max_iterations = 3", text, flags=re.M)
+    config, out = tmp_path / "sqp.toml", tmp_path / "run"
+    config.write_text(text.replace('hessian = "exact"', 'hessian = "limited-memory"'))
+    with contextlib.redirect_stderr(io.StringIO()):
+        code = main(["solve", str(config), "--out", str(out), "--quiet"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 1 and (out / "FAILED").exists()
+    assert summary["solver"] == "sqpmethod" and summary["status"] == "failed"
+    assert summary["solver_status"] == "Maximum_Iterations_Exceeded" and summary["iterations"] == 3

@@ -57,12 +57,36 @@ def test_a_warm_restart_from_the_solution_takes_a_few_iterations_and_counts_on()
 
 def test_a_restart_without_multipliers_or_with_another_solver_is_a_plain_solve():
     problem = _rosenbrock_on_a_disc()
-    for options, multipliers in ((_options(), None), (_options(name="sqpmethod"), (np.zeros(1), np.zeros(2)))):
+    for options, multipliers in ((_options(), None), (_options(name="sqpmethod", hessian="limited-memory"), (np.zeros(1), np.zeros(2)))):
         seen: list[int] = []
         report = resolve(problem, options, multipliers, lambda it, f, inf: seen.append(it), 40)
         # sqpmethod stops about at its primal tolerance of 1e-7
         assert report.converged and abs(report.x @ report.x - 1.5) < 1e-6
         assert seen[0] == 40  # counting on from the earlier iterations
+
+
+def _with_derivatives() -> Problem:
+    """A quadratic with its optimum (1.2, 2.06) on a bound of x0 and on the constraint; its
+    derivatives given as nlpsol options, as the stair NLP's are."""
+    x = ca.MX.sym("x", 2)
+    f, g = 1e3 * (x[0] - 1) ** 2 + 1e-3 * (x[1] - 3) ** 2, x[0] ** 2 + x[1]
+    p, lam_f, lam_g = ca.MX.sym("p", 0), ca.MX.sym("lam_f"), ca.MX.sym("lam_g")
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(ca.hessian(lam_f * f + lam_g * g, x)[0])],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }
+    return Problem({"x": x, "f": f, "g": g}, np.array([2.0, 0.0]), np.array([1.2, -10.0]), np.full(2, 10.0),
+                   np.array([-np.inf]), np.array([3.5]), derivatives)
+
+
+def test_sqpmethod_takes_the_derivatives_ipopt_takes():
+    """The NLP's derivative functions (IPOPT's grad_f, jac_g, hess_lag) reach sqpmethod as
+    its jac_fg and hess_lag: it used to reject them as unknown options."""
+    report = solve(_with_derivatives(), _options(name="sqpmethod"))
+    assert report.converged and report.status == "Solve_Succeeded"
+    np.testing.assert_allclose(report.x, [1.2, 2.06], atol=1e-6)
 
 
 def test_snopt_reports_its_own_status_and_major_iterations():

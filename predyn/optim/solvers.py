@@ -125,14 +125,19 @@ def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
         "tol_du": options.tolerance,
         "tol_pr": 1e-7,
         "hessian_approximation": "limited-memory" if options.hessian != "exact" else "exact",
-        "qpsol": "qrqp",
-        "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+        # OSQP (sparse, first-order): CasADi's own qrqp took minutes for the first QP of the
+        # reduced stair problem (392 variables, ≈ 1300 rows); OSQP needs a convex QP, so an
+        # exact (indefinite) Hessian is regularized
+        "qpsol": "osqp",
+        "qpsol_options": {"error_on_fail": False, "osqp": {"verbose": False}},
         "print_header": False,
         "print_iteration": False,
         "print_status": False,
         "print_time": False,
         "error_on_fail": False,
     }
+    if options.hessian == "exact":
+        opts["convexify_strategy"] = "regularize"
     opts.update(options.options)
     return opts
 
@@ -176,11 +181,25 @@ def resolve(problem: Problem, options: SolverOptions, multipliers: tuple[np.ndar
     return _solve_once(problem, warm, progress, multipliers, counted)
 
 
+def _derivative_options(name: str, derivatives: dict[str, ca.Function]) -> dict[str, ca.Function]:
+    """The derivative functions as ``name`` takes them: IPOPT's grad_f, jac_g, hess_lag (upper
+    triangle); sqpmethod's jac_fg (f, ∇f, g, ∂g/∂x in one) and hess_lag (whole, symmetric)."""
+    if name == "ipopt":
+        return dict(derivatives)
+    grad_f, jac_g, hess = derivatives["grad_f"], derivatives["jac_g"], derivatives["hess_lag"]
+    x, p = ca.MX.sym("x", grad_f.sparsity_in(0)), ca.MX.sym("p", grad_f.sparsity_in(1))
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", hess.sparsity_in(3))
+    jac_fg = ca.Function("jac_fg", [x, p], [*grad_f(x, p), *jac_g(x, p)], ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+    whole = ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu2symm(hess(x, p, lam_f, lam_g))],
+                        ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    return {"jac_fg": jac_fg, "hess_lag": whole}
+
+
 def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
     opts = _casadi_options(options)
     if problem.derivatives is not None:
-        opts.update(problem.derivatives)
+        opts.update(_derivative_options(options.name, problem.derivatives))
     callback = None
     if progress is not None:
         callback = _IterationCallback(problem.x0.size, problem.lbg.size, problem.lbg, problem.ubg, progress, counted)
@@ -195,7 +214,10 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
     start = time.perf_counter()
     result = solver(**args)
     seconds = time.perf_counter() - start
-    stats = solver.stats()
+    try:
+        stats = solver.stats()
+    except RuntimeError:  # sqpmethod with some user options ends without a status word
+        stats = {}
     status = str(stats.get("return_status", "unknown"))
     converged = bool(stats.get("success", False)) and status in CONVERGED
     lam = (np.asarray(result["lam_g"]).ravel(), np.asarray(result["lam_x"]).ravel())
