@@ -7,6 +7,7 @@ with code 1 when the solver did not converge or the dense check finds a violated
 from __future__ import annotations
 
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Callable
 
@@ -75,6 +76,12 @@ def _problem(tr: Transcription, x0: np.ndarray) -> Problem:
     return Problem(nlp, np.clip(x0, lbx, ubx), lbx, ubx, lbg, ubg, tr.derivatives())
 
 
+def _dynamic_problem(model: Model, task: StairTask) -> tuple[Transcription, Problem]:
+    """The dynamic transcription and its NLP, functions and derivatives built; x0 still 0."""
+    tr = Transcription(model, task, dynamic=True)
+    return tr, _problem(tr, np.zeros(tr.n_x))
+
+
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     """IPOPT with an exact Hessian on the cheap kinematic problem (see :mod:`predyn.optim.guess`)."""
     plan = StepPlan(model, task)
@@ -103,11 +110,16 @@ def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     model = load_model(task.model_file)
     say = _messages(quiet)
     say("first guess: the kinematic problem …")
-    guess = kinematic_first_guess(model, task)
+    # the dynamic problem's functions are built while IPOPT solves the first guess (CasADi's
+    # solvers let go of Python's lock; building takes ≈ 5 s of the 7 s the first guess does)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        built = pool.submit(_dynamic_problem, model, task)
+        guess = kinematic_first_guess(model, task)
+        tr, problem = built.result()
     say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
-    tr = Transcription(model, task, dynamic=True)
+    problem.x0 = np.clip(guess.x, problem.lbx, problem.ubx)
     progress = None if quiet else live_line()
-    report = solve(_problem(tr, guess.x), task.solver, progress)
+    report = solve(problem, task.solver, progress)
     tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
