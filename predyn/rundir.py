@@ -45,6 +45,7 @@ def summary(result: StudyResult) -> dict:
                            "unit": "(1/T) ∫ Σ (T³ d³q_i/dt³)² dt over the joint DOFs, rad²"},
             "minimized": rep.objective,
         },
+        "non_finite_result": rep.non_finite,  # true: the solver ended on NaN/inf; the files hold its start
         "iterations": rep.iterations,
         "solve_time_s": rep.seconds,
         "first_guess": {"solver_status": result.first_guess.status, "iterations": result.first_guess.iterations,
@@ -94,6 +95,8 @@ def write_run(result: StudyResult, out: Path) -> None:
         write_atomic(tmp / "summary.json", json.dumps(info, indent=2, default=float) + "\n")
         if not result.success:
             reasons = [f"solver status: {result.report.status}"] if not result.report.converged else []
+            if result.report.non_finite:
+                reasons.append("the solver ended on non-finite values: the files hold the motion it started from")
             reasons += [f"{c.term}: worst {c.worst:.3g} {c.unit} at t={c.time} ({c.where}) > {c.tolerance:g}"
                         for c in result.checks.values() if c.enabled and not c.ok]
             write_atomic(tmp / "FAILED", "\n".join(reasons) + "\n")

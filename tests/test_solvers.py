@@ -89,6 +89,20 @@ def test_sqpmethod_takes_the_derivatives_ipopt_takes():
     np.testing.assert_allclose(report.x, [1.2, 2.06], atol=1e-6)
 
 
+def test_a_solver_that_ends_on_nan_fails_on_its_start_point():
+    """sqpmethod with the ipqp QP solver on doubled equality rows ends on NaN: the report
+    says failed, keeps the solver's status, and holds the start point and its objective."""
+    x = ca.MX.sym("x", 2)
+    nlp = {"x": x, "f": ca.sumsqr(x), "g": ca.vertcat(x[0] + x[1], x[0] + x[1])}
+    problem = Problem(nlp, np.array([3.0, -1.0]), np.full(2, -5.0), np.full(2, 5.0), np.ones(2), np.ones(2))
+    qp = {"qpsol": "ipqp", "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False}}
+    report = solve(problem, _options(name="sqpmethod", hessian="limited-memory", options=qp))
+    assert report.non_finite and not report.converged and report.multipliers is None
+    assert report.status == "Non_Regular_Sensitivities"  # sqpmethod's own word
+    np.testing.assert_array_equal(report.x, [3.0, -1.0])
+    assert report.objective == 10.0
+
+
 def test_snopt_reports_its_own_status_and_major_iterations():
     pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
     seen: list[tuple] = []

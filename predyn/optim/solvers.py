@@ -33,6 +33,18 @@ class SolverReport:
     objective: float  # NLP (scaled) objective
     seconds: float
     multipliers: tuple[np.ndarray, np.ndarray] | None = None  # (λ_g, λ_x) where the solver gives them
+    non_finite: bool = False  # the solver ended on non-finite values: x is then the point it started from
+
+
+def _finite(report: SolverReport, problem: Problem) -> SolverReport:
+    """A report whose x holds a NaN or infinity becomes a failed one on the problem's start
+    point, with the objective there (motion files cannot hold such values; the status
+    stays the solver's word)."""
+    if np.all(np.isfinite(report.x)):
+        return report
+    x0 = np.asarray(problem.x0, dtype=float).copy()
+    f0 = float(ca.Function("f", [problem.nlp["x"]], [problem.nlp["f"]])(x0))
+    return replace(report, x=x0, objective=f0, converged=False, multipliers=None, non_finite=True)
 
 # IPOPT options that restart an interior point close to where a previous solve stopped
 WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
@@ -157,7 +169,7 @@ def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | 
 def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | None) -> SolverReport:
     start = replace(options, hessian="limited-memory", max_iterations=options.start_iterations)
     first = _solve_once(problem, start, progress)
-    if first.converged:
+    if first.converged or first.non_finite:
         return first
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
                    max_iterations=max(options.max_iterations - first.iterations, 1))
@@ -221,8 +233,8 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
     status = str(stats.get("return_status", "unknown"))
     converged = bool(stats.get("success", False)) and status in CONVERGED
     lam = (np.asarray(result["lam_g"]).ravel(), np.asarray(result["lam_x"]).ravel())
-    return SolverReport(np.asarray(result["x"]).ravel(), converged, status, int(stats.get("iter_count", 0)),
-                        float(result["f"]), seconds, lam)
+    return _finite(SolverReport(np.asarray(result["x"]).ravel(), converged, status, int(stats.get("iter_count", 0)),
+                                float(result["f"]), seconds, lam), problem)
 
 
 def _import_drake():
@@ -305,7 +317,7 @@ def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | N
     if progress is not None:  # SNOPT gives no per-iteration hook through Drake: one line at the end
         progress(iterations, objective, infeasibility(np.asarray(g_fun(x_opt)[0]).ravel(), problem.lbg, problem.ubg))
     # SNOPT info 1: optimality conditions satisfied (the only "converged")
-    return SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, objective, seconds)
+    return _finite(SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, objective, seconds), problem)
 
 
 def solve(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
