@@ -70,8 +70,7 @@ def main() -> None:
             result = run_study(task)
             wall = time.perf_counter() - start
             s = summary(result)
-        failing = [f"{k} {c['worst']:.3g} {c['unit']}" + ("" if c["time"] is None else f" at t = {c['time']:.4f} s")
-                   for k, c in s["max_violation"].items() if c["enabled"] and not c["ok"]]
+        failing = [c.describe() for c in result.checks.values() if c.enabled and not c.ok]
         rounds = " + ".join(str(r["iterations"]) for r in s["rounds"])
         print(f"{name:26s} {s['solver_status']:28s} check {'passes' if s['check_ok'] else 'FAILS '}  "
               f"its {rounds:24s} dynamic {s['solve_time_s']:6.1f} s  wall {wall:6.1f} s  "

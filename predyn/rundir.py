@@ -97,7 +97,7 @@ def write_run(result: StudyResult, out: Path) -> None:
             reasons = [f"solver status: {result.report.status}"] if not result.report.converged else []
             if result.report.non_finite:
                 reasons.append("the solver ended on non-finite values: the files hold the motion it started from")
-            reasons += [f"{c.term}: worst {c.worst:.3g} {c.unit} at t={c.time} ({c.where}) > {c.tolerance:g}"
+            reasons += [f"{c.describe()}, beyond its tolerance {c.tolerance:g}"
                         for c in result.checks.values() if c.enabled and not c.ok]
             write_atomic(tmp / "FAILED", "\n".join(reasons) + "\n")
         _replace_dir(tmp, out)

@@ -146,8 +146,7 @@ def refine(tr: Transcription, report: SolverReport, progress=None, say: Callable
         if not report.converged or not late or left <= 0:
             break
         finer = tr.refined(tuple(late))
-        say(f"refinement {len(rounds)}: " + "; ".join(
-            f"{c.term} {c.worst:.3g} {c.unit} past its bound at t = {c.time:.4f} s ({c.where})" for c in between)
+        say(f"refinement {len(rounds)}: " + "; ".join(f"{c.describe()} past its bound" for c in between)
             + " — nodes there, solving again")
         options = replace(task.solver, max_time_s=left)
         again = resolve(_problem(finer, report.x), options, carried_multipliers(tr, finer, report.multipliers),

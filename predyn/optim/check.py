@@ -38,6 +38,11 @@ class TermCheck:
     def ok(self) -> bool:
         return self.worst <= self.tolerance
 
+    def describe(self) -> str:
+        """'zmp 0.00175 m at t = 0.0705 s (l_forefoot_edge3)': the worst value, when and where."""
+        when = "" if self.time is None else f" at t = {self.time:.4f} s"
+        return f"{self.term} {self.worst:.3g} {self.unit}{when} ({self.where})"
+
     def as_dict(self) -> dict:
         out = {"enabled": self.enabled, "worst": self.worst, "unit": self.unit, "time": self.time,
                "where": self.where, "tolerance": self.tolerance, "ok": self.ok}
