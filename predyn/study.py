@@ -110,8 +110,8 @@ def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
     model = load_model(task.model_file)
     say = _messages(quiet)
     say("first guess: the kinematic problem …")
-    # the dynamic problem's functions are built while IPOPT solves the first guess (CasADi's
-    # solvers let go of Python's lock; building takes ≈ 5 s of the 7 s the first guess does)
+    # the dynamic problem's functions are built (≈ 5.5 s) while IPOPT solves the first guess
+    # (≈ 6.5 s): CasADi's solvers let go of Python's lock
     with ThreadPoolExecutor(max_workers=1) as pool:
         built = pool.submit(_dynamic_problem, model, task)
         guess = kinematic_first_guess(model, task)
