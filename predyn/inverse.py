@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from predyn.dynamics.kinematics import link_poses
@@ -16,10 +18,12 @@ from predyn.urdf import link_names
 TIME_TOLERANCE = 1e-9  # s
 
 
-def _contact_loads(model: Model, path: Path, times: np.ndarray, q: np.ndarray) -> list[list[ExternalLoad]]:
-    """Per sample time, the ground reactions of ``contacts.csv`` as loads on their links."""
+def _contact_slots(model: Model, path: Path, times: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """The links ``contacts.csv`` loads, one slot per (link, row of that link at a time), and
+    per sample time and slot the world point, force and free moment: (slots, (m, slots, 9))
+    with columns px, py, pz, fx, fy, fz, 0, 0, mz; unloaded slots are 0."""
     by_urdf_name = dict(zip(link_names(model), model.dof_names))
-    loads: list[list[ExternalLoad]] = [[] for _ in times]
+    placed: list[tuple[int, str, np.ndarray]] = []
     for k, row in enumerate(read_contacts(path)):
         link = by_urdf_name.get(row["link"], row["link"])
         if link not in model.dof_names:
@@ -29,13 +33,34 @@ def _contact_loads(model: Model, path: Path, times: np.ndarray, q: np.ndarray) -
         if hits.size == 0:
             raise InputError(str(path), f"line {k + 2}, column 'time'",
                              f"{row['time']!r} is not a sample time of motion.csv")
-        i = int(hits[0])
-        pose = link_poses(model, q[i])[model.index(link)]
-        world = np.array([row["px"], row["py"], row["pz"]])
-        local = pose[:3, :3].T @ (world - pose[:3, 3])
-        loads[i].append(ExternalLoad(link, local, np.array([row["fx"], row["fy"], row["fz"]]),
-                                     np.array([0.0, 0.0, row["mz"]])))
-    return loads
+        values = [row[c] for c in ("px", "py", "pz", "fx", "fy", "fz")] + [0.0, 0.0, row["mz"]]
+        placed.append((int(hits[0]), link, np.array(values)))
+    seen: Counter = Counter()  # rows so far per (sample, link): a second row of a link at a time takes a second slot
+    slot: dict[tuple[str, int], int] = {}
+    at = []
+    for i, link, values in placed:
+        key = (link, seen[(i, link)])
+        seen[(i, link)] += 1
+        at.append((i, slot.setdefault(key, len(slot)), values))
+    out = np.zeros((len(times), len(slot), 9))
+    for i, j, values in at:
+        out[i, j] = values
+    return [link for link, _ in slot], out
+
+
+def _torque_function(model: Model, slots: list[str]) -> ca.Function:
+    """(q, q̇, q̈ (n_dof,), loads (9, slots)) → τ (n_dof,): the same recursive Lagrangian as
+    :func:`inverse_dynamics`, each slot a world point, force and moment on its link."""
+    q, qd, qdd = (ca.SX.sym(name, model.n_dof) for name in ("q", "qd", "qdd"))
+    loads = ca.SX.sym("loads", 9, len(slots))
+    poses = link_poses(model, q)
+    applied = []
+    for j, link in enumerate(slots):
+        pose = poses[model.index(link)]
+        local = pose[:3, :3].T @ (loads[0:3, j] - pose[:3, 3])
+        applied.append(ExternalLoad(link, local, loads[3:6, j], loads[6:9, j]))
+    tau = inverse_dynamics(model, q, qd, qdd, applied)
+    return ca.Function("joint_torques", [q, qd, qdd, loads], [tau], {"cse": True})
 
 
 def joint_torques(model: Model, directory: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -52,8 +77,11 @@ def joint_torques(model: Model, directory: Path) -> tuple[np.ndarray, np.ndarray
             raise InputError(str(directory / name), "column 'time'", "sample times differ from motion.csv")
         series.append(v)
     contacts = directory / "contacts.csv"
-    loads = _contact_loads(model, contacts, t, q) if contacts.exists() else [[] for _ in t]
-    tau = np.array([inverse_dynamics(model, q[i], series[1][i], series[2][i], loads[i]) for i in range(len(t))])
+    slots, loads = _contact_slots(model, contacts, t) if contacts.exists() else ([], np.zeros((len(t), 0, 9)))
+    fn = _torque_function(model, slots).map(len(t))
+    # mapped over the samples: each input's columns one sample after the other
+    stacked = loads.transpose(2, 0, 1).reshape(9, -1)
+    tau = np.asarray(fn(q.T, series[1].T, series[2].T, stacked)).T
     return t, tau
 
 

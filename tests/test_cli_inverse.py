@@ -46,6 +46,26 @@ def test_inverse_matches_pinocchio_with_contacts(tmp_path, model, rng, capsys):
         assert np.max(np.abs(tau[k] - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
+def test_several_loads_on_one_link_and_samples_without_loads(tmp_path, model, rng):
+    """Two rows on one link at one time add up (here: the same point, half the force each);
+    a sample with no row is unloaded; both feet loaded at once."""
+    times, states = write_motion(tmp_path, model, rng, rows=3)
+    columns = ["time", "foot", "link", "fx", "fy", "fz", "px", "py", "pz", "mz"]
+    f, point = np.array([30.0, 10.0, 400.0]), np.array([0.3, -0.1, 0.02])
+    whole = [[times[0], "r", "toe_dorsiflexion_r", *f, *point, 2.0],
+             [times[1], "l", "ankle_inversion_l", *f, *point, 0.0], [times[1], "r", "toe_dorsiflexion_r", *f, *point, 0.0]]
+    halves = [[r[0], r[1], r[2], *(np.array(r[3:6]) / 2), *r[6:9], r[9] / 2] for r in whole for _ in range(2)]
+    torques = []
+    for rows in (whole, halves):
+        (tmp_path / "contacts.csv").write_text(table_text(columns, rows))
+        assert main(["inverse", str(tmp_path)]) == 0
+        torques.append(read_dof_table(tmp_path / "torques.csv", model.dof_names)[1])
+    np.testing.assert_allclose(torques[1], torques[0], rtol=1e-12, atol=1e-9)
+    twin = PinTwin(model)
+    q, qd, qdd = states[2]
+    np.testing.assert_allclose(torques[0][2], twin.rnea(q, qd, qdd, []), rtol=1e-9, atol=1e-9)  # no row: unloaded
+
+
 def test_inverse_accepts_an_explicit_model_file(tmp_path, model, rng):
     from predyn.model.io import default_model_path
 
