@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
 from predyn.optim.plan import SOLE, STRIKE_KNEE
@@ -132,12 +133,13 @@ def stair_penetration(tr: Transcription, x: np.ndarray, times: np.ndarray | None
     times = check_times(tr) if times is None else times
     q, _, _ = tr.profiles(x, times)
     points = [fp for fp in model.foot_points if fp.name[:-2] in SOLE]
-    best = {"depth": 0.0, "time": None, "point": None}
-    for k, t in enumerate(times):
-        poses = link_poses(model, q[k])
-        for fp in points:
-            p = point_position(poses[model.index(fp.link)], fp.offset).ravel()
-            depth = float(tr.plan.stairs.surface_height(p[0]) - p[2])
-            if depth > best["depth"]:
-                best = {"depth": depth, "time": float(t), "point": fp.name}
-    return best
+    q_sym = ca.SX.sym("q", model.n_dof)
+    poses = link_poses(model, q_sym)
+    where = ca.Function("sole_points", [q_sym], [ca.horzcat(*[point_position(poses[model.index(fp.link)], fp.offset)
+                                                              for fp in points])])
+    xyz = np.asarray(where.map(len(times))(q.T)).reshape(3, len(times), len(points))  # (3, time, point)
+    depth = tr.plan.stairs.surface_height(xyz[0]) - xyz[2]
+    k, j = np.unravel_index(int(np.argmax(depth)), depth.shape)
+    if depth[k, j] <= 0.0:
+        return {"depth": 0.0, "time": None, "point": None}
+    return {"depth": float(depth[k, j]), "time": float(times[k]), "point": points[j].name}
