@@ -219,3 +219,27 @@ def test_strike_knee_flexion(tr, guess):
     assert check.enabled and not check.ok and check.worst == pytest.approx(np.radians(50.0))
     assert dense_check(on, on.decision_vector(bent))["strike_knee_flexion"].worst == 0.0
     assert not dense_check(tr, tr.decision_vector(straight))["strike_knee_flexion"].enabled
+
+
+def test_stair_penetration_finds_the_deepest_sole_point(tr, guess):
+    """Against a point-by-point pass over the check times: the stance knee bent 0.8 rad more
+    drops the body and the trailing foot into the stairs."""
+    from predyn.dynamics.kinematics import link_poses, point_position
+    from predyn.optim.check import check_times, stair_penetration
+    from predyn.optim.plan import SOLE
+
+    before = stair_penetration(tr, tr.decision_vector(guess))["depth"]  # a few mm: the reduced first guess
+    dipped = guess.copy()
+    dipped[2:4, tr.model.index("knee_flexion_l") - N_GLOBAL] += 0.8  # the stance knee: the body sinks
+    x = tr.decision_vector(dipped)
+    found = stair_penetration(tr, x)
+    times = check_times(tr)
+    q = tr.profiles(x, times)[0]
+    points = [fp for fp in tr.model.foot_points if fp.name[:-2] in SOLE]
+    depth = {(k, fp.name): tr.plan.stairs.surface_height(p[0]) - p[2]
+             for k in range(len(times)) for fp, p in
+             ((fp, point_position(link_poses(tr.model, q[k])[tr.model.index(fp.link)], fp.offset).ravel())
+              for fp in points)}
+    (k, name), deepest = max(depth.items(), key=lambda kv: kv[1])
+    assert deepest > before + 0.01
+    assert found == {"depth": pytest.approx(deepest, abs=1e-12), "time": times[k], "point": name}
