@@ -53,7 +53,8 @@ def test_several_loads_on_one_link_and_samples_without_loads(tmp_path, model, rn
     columns = ["time", "foot", "link", "fx", "fy", "fz", "px", "py", "pz", "mz"]
     f, point = np.array([30.0, 10.0, 400.0]), np.array([0.3, -0.1, 0.02])
     whole = [[times[0], "r", "toe_dorsiflexion_r", *f, *point, 2.0],
-             [times[1], "l", "ankle_inversion_l", *f, *point, 0.0], [times[1], "r", "toe_dorsiflexion_r", *f, *point, 0.0]]
+             [times[1], "l", "ankle_inversion_l", *f, *point, 0.0],
+             [times[1], "r", "toe_dorsiflexion_r", *f, *point, 0.0]]
     halves = [[r[0], r[1], r[2], *(np.array(r[3:6]) / 2), *r[6:9], r[9] / 2] for r in whole for _ in range(2)]
     torques = []
     for rows in (whole, halves):

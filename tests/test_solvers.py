@@ -57,7 +57,8 @@ def test_a_warm_restart_from_the_solution_takes_a_few_iterations_and_counts_on()
 
 def test_a_restart_without_multipliers_or_with_another_solver_is_a_plain_solve():
     problem = _rosenbrock_on_a_disc()
-    for options, multipliers in ((_options(), None), (_options(name="sqpmethod", hessian="limited-memory"), (np.zeros(1), np.zeros(2)))):
+    sqp = _options(name="sqpmethod", hessian="limited-memory")
+    for options, multipliers in ((_options(), None), (sqp, (np.zeros(1), np.zeros(2)))):
         seen: list[int] = []
         report = resolve(problem, options, multipliers, lambda it, f, inf: seen.append(it), 40)
         # sqpmethod stops about at its primal tolerance of 1e-7
