@@ -19,6 +19,7 @@ import numpy as np
 from predyn import __version__
 from predyn.errors import InputError
 from predyn.inverse import write_torques
+from predyn.optim.solvers import CONVERGED
 from predyn.stride import stride
 from predyn.study import StudyResult
 from predyn.tables import CONTACT_COLUMNS, table_text, write_atomic
@@ -75,6 +76,20 @@ def summary(result: StudyResult) -> dict:
     }
 
 
+def failure_reasons(result: StudyResult) -> list[str]:
+    """What the FAILED file says, one line each: the solver's status when it did not
+    converge, a refinement round that did not (and whose motion the files hold instead),
+    and every enabled term the dense check finds violated."""
+    reasons = [f"solver status: {result.report.status}"] if not result.report.converged else []
+    if result.report.non_finite:
+        reasons.append("the solver ended on non-finite values: the files hold the motion it started from")
+    reasons += [f"refinement round {k}: {r.status}; the files hold the motion of round {result.motion_round}"
+                for k, r in enumerate(result.rounds) if k > 0 and r.status not in CONVERGED]
+    reasons += [f"{c.describe()}, beyond its tolerance {c.tolerance:g}"
+                for c in result.checks.values() if c.enabled and not c.ok]
+    return reasons
+
+
 def write_run(result: StudyResult, out: Path) -> None:
     """Write the run directory atomically; failed runs carry a FAILED file."""
     out = Path(out)
@@ -94,12 +109,7 @@ def write_run(result: StudyResult, out: Path) -> None:
         info["max_global_residual"] = float(np.max(np.abs(tau[:, 1:7])))
         write_atomic(tmp / "summary.json", json.dumps(info, indent=2, default=float) + "\n")
         if not result.success:
-            reasons = [f"solver status: {result.report.status}"] if not result.report.converged else []
-            if result.report.non_finite:
-                reasons.append("the solver ended on non-finite values: the files hold the motion it started from")
-            reasons += [f"{c.describe()}, beyond its tolerance {c.tolerance:g}"
-                        for c in result.checks.values() if c.enabled and not c.ok]
-            write_atomic(tmp / "FAILED", "\n".join(reasons) + "\n")
+            write_atomic(tmp / "FAILED", "\n".join(failure_reasons(result)) + "\n")
         _replace_dir(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

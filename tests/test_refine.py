@@ -82,3 +82,23 @@ def test_a_refined_transcription_shares_the_node_functions():
     assert new.added_times == (0.123,) and np.min(np.abs(new.times - 0.123)) < 1e-12
     assert new.node_derivatives is derivatives and new.builders is tr.builders
     assert new.nlp()[1].size > tr.nlp()[1].size  # the added node brings its rows
+
+
+def test_the_failed_file_names_a_refinement_round_that_did_not_converge():
+    """The kept motion is round 1's: the summary's status is that round's, so FAILED must say
+    that round 2 did not converge, beside the violated term."""
+    from predyn.optim.check import TermCheck
+    from predyn.rundir import failure_reasons
+    from predyn.study import SolveRound, StudyResult
+
+    rounds = [SolveRound(40, (), "Solve_Succeeded", 160, 50.0),
+              SolveRound(41, (0.07,), "Solve_Succeeded", 150, 40.0),
+              SolveRound(43, (0.03, 0.11), "Infeasible_Problem_Detected", 61, 30.0)]
+    report = SolverReport(np.zeros(2), True, "Solve_Succeeded", 371, 3.4, 120.0)
+    checks = {"zmp": TermCheck("zmp", True, 2.7e-4, "× body weight", 0.0312, "normal_force", 1e-6),
+              "symmetry": TermCheck("symmetry", True, 0.0, "rad", 0.5, "position of knee_flexion_l", 1e-6)}
+    result = StudyResult(None, None, None, report, None, checks, {}, rounds)
+    assert result.motion_round == 1
+    assert failure_reasons(result) == [
+        "refinement round 2: Infeasible_Problem_Detected; the files hold the motion of round 1",
+        "zmp 0.00027 × body weight at t = 0.0312 s (normal_force), beyond its tolerance 1e-06"]
