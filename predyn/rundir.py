@@ -19,7 +19,6 @@ import numpy as np
 from predyn import __version__
 from predyn.errors import InputError
 from predyn.inverse import write_torques
-from predyn.optim.solvers import CONVERGED
 from predyn.stride import stride
 from predyn.study import StudyResult
 from predyn.tables import CONTACT_COLUMNS, table_text, write_atomic
@@ -83,8 +82,10 @@ def failure_reasons(result: StudyResult) -> list[str]:
     reasons = [f"solver status: {result.report.status}"] if not result.report.converged else []
     if result.report.non_finite:
         reasons.append("the solver ended on non-finite values: the files hold the motion it started from")
-    reasons += [f"refinement round {k}: {r.status}; the files hold the motion of round {result.motion_round}"
-                for k, r in enumerate(result.rounds) if k > 0 and r.status not in CONVERGED]
+    last = len(result.rounds) - 1
+    if result.motion_round != last:  # the last refinement round did not converge
+        reasons.append(f"refinement round {last}: {result.rounds[last].status}; "
+                       f"the files hold the motion of round {result.motion_round}")
     reasons += [f"{c.describe()}, beyond its tolerance {c.tolerance:g}"
                 for c in result.checks.values() if c.enabled and not c.ok]
     return reasons
