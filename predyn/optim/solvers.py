@@ -49,6 +49,11 @@ def _finite(report: SolverReport, problem: Problem) -> SolverReport:
 # IPOPT options that restart an interior point close to where a previous solve stopped
 WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+# the barrier parameter the exact phase after the limited-memory start begins at: that start
+# ends short of a solution, and at WARM_START's 1e-5 (IPOPT's last value) the long exact
+# descent hugged the bounds; 1e-4: median dynamic solve 59 → 50 s over the default and nine
+# variants (README, Speed)
+EXACT_PHASE_MU = 1e-4
 
 
 @dataclass
@@ -158,8 +163,10 @@ def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | 
     """IPOPT or sqpmethod on the problem; the status is the solver's return status.
 
     IPOPT with an exact Hessian and ``start_iterations`` > 0 runs that many cheap
-    limited-memory iterations first, then restarts warm (iterate and multipliers) with
-    the exact Hessian; the report adds both phases up and carries the last one's status.
+    limited-memory iterations first, then restarts warm (iterate and multipliers, the
+    barrier parameter at :data:`EXACT_PHASE_MU` unless ``options.options`` sets
+    ``mu_init``) with the exact Hessian; the report adds both phases up and carries the
+    last one's status.
     """
     if options.name == "ipopt" and options.hessian == "exact" and options.start_iterations > 0:
         return _two_phase(problem, options, progress)
@@ -172,7 +179,8 @@ def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | No
     if first.converged or first.non_finite:
         return first
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
-                   max_iterations=max(options.max_iterations - first.iterations, 1))
+                   max_iterations=max(options.max_iterations - first.iterations, 1),
+                   options={"mu_init": EXACT_PHASE_MU, **options.options})
     second = resolve(replace(problem, x0=first.x), rest, first.multipliers, progress, first.iterations)
     second.iterations += first.iterations
     second.seconds += first.seconds
