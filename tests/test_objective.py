@@ -61,6 +61,8 @@ def test_progress_into_a_file_writes_whole_lines():
     lines = stream.getvalue().splitlines()
     assert len(lines) == 3 and "\r" not in stream.getvalue()
     assert lines[1].split()[:2] == ["iter", "10"]
+    elapsed = [float(line.split()[-2]) for line in lines]  # "… 0.0 s": seconds since the start
+    assert all(line.endswith(" s") for line in lines) and elapsed == sorted(elapsed) and elapsed[0] >= 0
 
 
 def test_first_guess_objective_pulls_toward_its_reference_posture():

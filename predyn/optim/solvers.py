@@ -344,12 +344,15 @@ def counting_from(progress: Progress | None, done: int) -> Progress | None:
 def live_line(stream: TextIO | None = None, every: int = 25) -> Progress:
     """A progress reporter on ``stream`` (default: the standard error at the call): on a
     terminal it rewrites one line; into a file or pipe it writes a line every ``every``
-    iterations (a log stays readable)."""
+    iterations (a log stays readable). Each line ends with the seconds since the reporter
+    was made."""
     stream = sys.stderr if stream is None else stream
     terminal = stream.isatty()
+    start = time.perf_counter()
 
     def report(iteration: int, objective: float, infeasibility: float) -> None:
-        text = f"  iter {iteration:5d}  objective {objective:11.5e}  infeasibility {infeasibility:9.2e}"
+        text = (f"  iter {iteration:5d}  objective {objective:11.5e}  infeasibility {infeasibility:9.2e}"
+                f"  {time.perf_counter() - start:7.1f} s")
         if terminal:
             stream.write("\r" + text)
         elif iteration % every == 0:
