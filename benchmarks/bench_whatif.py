@@ -1,17 +1,20 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
 Run: ``python benchmarks/bench_whatif.py [NAME ...] [--list]`` (default: every variant,
-one after another, ≈ 15 min on 2 cores). Each variant is the shipped
-``examples/stair_climb.toml`` with one value changed (or another body from
+one after another, ≈ 17 min on 2 cores). Each variant is the shipped
+``examples/stair_climb.toml`` itself or with one value changed (or another body from
 ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
-the dynamic solve time, the effort, and the violated terms.
+the dynamic solve time, the effort, and the violated terms; then the median and the sum
+of the dynamic solve times (single cases move ±20–40 % with any change of IPOPT's path,
+so compare changes on these).
 """
 
 from __future__ import annotations
 
 import argparse
 import re
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -27,6 +30,7 @@ DEFAULT = ROOT / "examples" / "stair_climb.toml"
 
 # name → (key of the task file → new value) or a body (stature m, mass kg, sex)
 VARIANTS: dict[str, dict[str, str] | tuple[float, float, str]] = {
+    "default": {},
     "riser 0.120 m": {"step_height": "0.120"},
     "riser 0.200 m": {"step_height": "0.200"},
     "tread 0.220 m": {"step_length": "0.220"},
@@ -63,6 +67,7 @@ def main() -> None:
     if args.list:
         print("\n".join(VARIANTS))
         return
+    times = []
     for name in args.names or list(VARIANTS):
         with tempfile.TemporaryDirectory() as tmp:
             task = read_task(variant_config(name, Path(tmp)))
@@ -75,6 +80,8 @@ def main() -> None:
         print(f"{name:26s} {s['solver_status']:28s} check {'passes' if s['check_ok'] else 'FAILS '}  "
               f"its {rounds:24s} dynamic {s['solve_time_s']:6.1f} s  wall {wall:6.1f} s  "
               f"effort {s['objective']:8.1f}  {'; '.join(failing)}", flush=True)
+        times.append(s["solve_time_s"])
+    print(f"dynamic solve over {len(times)}: median {statistics.median(times):.1f} s, sum {sum(times):.1f} s")
 
 
 if __name__ == "__main__":
