@@ -23,7 +23,9 @@ def _contact_slots(model: Model, path: Path, times: np.ndarray) -> tuple[list[st
     per sample time and slot the world point, force and free moment: (slots, (m, slots, 9))
     with columns px, py, pz, fx, fy, fz, 0, 0, mz; unloaded slots are 0."""
     by_urdf_name = dict(zip(link_names(model), model.dof_names))
-    placed: list[tuple[int, str, np.ndarray]] = []
+    seen: Counter = Counter()  # rows so far per (sample, link): a second row of a link at a time takes a second slot
+    slot: dict[tuple[str, int], int] = {}
+    placed: list[tuple[int, int, list[float]]] = []  # (sample, slot, values)
     for k, row in enumerate(read_contacts(path)):
         link = by_urdf_name.get(row["link"], row["link"])
         if link not in model.dof_names:
@@ -33,17 +35,12 @@ def _contact_slots(model: Model, path: Path, times: np.ndarray) -> tuple[list[st
         if hits.size == 0:
             raise InputError(str(path), f"line {k + 2}, column 'time'",
                              f"{row['time']!r} is not a sample time of motion.csv")
-        values = [row[c] for c in ("px", "py", "pz", "fx", "fy", "fz")] + [0.0, 0.0, row["mz"]]
-        placed.append((int(hits[0]), link, np.array(values)))
-    seen: Counter = Counter()  # rows so far per (sample, link): a second row of a link at a time takes a second slot
-    slot: dict[tuple[str, int], int] = {}
-    at = []
-    for i, link, values in placed:
-        key = (link, seen[(i, link)])
+        i = int(hits[0])
+        j = slot.setdefault((link, seen[(i, link)]), len(slot))
         seen[(i, link)] += 1
-        at.append((i, slot.setdefault(key, len(slot)), values))
+        placed.append((i, j, [row[c] for c in ("px", "py", "pz", "fx", "fy", "fz")] + [0.0, 0.0, row["mz"]]))
     out = np.zeros((len(times), len(slot), 9))
-    for i, j, values in at:
+    for i, j, values in placed:
         out[i, j] = values
     return [link for link, _ in slot], out
 
