@@ -18,10 +18,11 @@ import numpy as np
 
 from predyn import __version__
 from predyn.errors import InputError
+from predyn.gait import gait_summary
 from predyn.inverse import write_torques
 from predyn.stride import stride
 from predyn.study import StudyResult
-from predyn.tables import CONTACT_COLUMNS, table_text, write_atomic
+from predyn.tables import CONTACT_COLUMNS, read_dof_table, table_text, write_atomic
 from predyn.urdf import to_urdf
 
 
@@ -106,8 +107,10 @@ def write_run(result: StudyResult, out: Path) -> None:
         write_torques(model, tmp)  # the torques anyone can recompute from the files above
         write_atomic(tmp / "model.urdf", to_urdf(model))
         info = summary(result)
-        tau = np.loadtxt(tmp / "torques.csv", delimiter=",", skiprows=1)
-        info["max_global_residual"] = float(np.max(np.abs(tau[:, 1:7])))
+        _, tau = read_dof_table(tmp / "torques.csv", model.dof_names)
+        info["max_global_residual"] = float(np.max(np.abs(tau[:, :6])))
+        info["gait"] = gait_summary(data["time"], data["q"], tau, data["contacts"], model.dof_names,
+                                    model.total_mass, tr.plan.weight, tr.plan.step_time, tr.plan.t_ds)
         write_atomic(tmp / "summary.json", json.dumps(info, indent=2, default=float) + "\n")
         if not result.success:
             write_atomic(tmp / "FAILED", "\n".join(failure_reasons(result)) + "\n")

@@ -22,6 +22,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from predyn.gait import PUBLISHED  # noqa: E402
+
 JOINTS = (("hip_flexion_l", "hip flexion", "hip extensor"), ("knee_flexion_l", "knee flexion", "knee extensor"),
           ("ankle_dorsiflexion_l", "ankle dorsiflexion", "ankle plantarflexor"))
 
@@ -46,10 +48,12 @@ def main(run: Path, out: Path) -> None:
         axes[1, k].plot(cycle, -tau[:, col[dof]] / mass, color="C1", label="predyn")
         axes[1, k].set_title(f"{moment_name} moment (N·m/kg)")
         axes[1, k].set_xlabel("% of the left leg's cycle (strike to strike)")
-    knee_ext = -tau[:, col["knee_flexion_l"]] / mass
-    axes[1, 1].axhspan(1.16 - 0.24, 1.16 + 0.24, color="0.85", label="peak, Costigan 2002 (±SD)")
-    axes[1, 1].axhline(0.96, color="0.4", ls="--", label="peak, Reid 2007")
-    axes[0, 1].plot([0, 100], [60, 60], "k^", label="at strike ≈ 60°, Riener 2002")
+    costigan, reid = PUBLISHED["knee_extensor_moment_peak"]
+    axes[1, 1].axhspan(costigan["value"] - costigan["sd"], costigan["value"] + costigan["sd"], color="0.85",
+                       label="peak, Costigan 2002 (±SD)")
+    axes[1, 1].axhline(reid["value"], color="0.4", ls="--", label="peak, Reid 2007")
+    strike = PUBLISHED["knee_flexion_at_strike_deg"]["value"]
+    axes[0, 1].plot([0, 100], [strike, strike], "k^", label=f"at strike ≈ {strike:.0f}°, Riener 2002")
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
     axes[1, 1].legend(fontsize=7, loc="upper right")
@@ -59,10 +63,11 @@ def main(run: Path, out: Path) -> None:
                  f"{summary['step_time']} s per step")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
-    stance = t <= summary["step_time"] + summary["double_support_time"]  # the left foot on tread 1
-    print(f"peak knee extensor moment: {knee_ext[stance].max():.2f} N·m/kg in the left stance, "
-          f"{knee_ext.max():.2f} over the whole cycle")
-    print(f"knee flexion at strike: {np.degrees(q[0, col['knee_flexion_l']]):.1f} deg")
+    gait = summary["gait"]  # the numbers of these curves (predyn.gait)
+    peaks = gait["peak_moment_N_m_per_kg"]
+    print(f"peak knee extensor moment: {peaks['knee_extensor_stance']:.2f} N·m/kg in the left stance, "
+          f"{peaks['knee_extensor_cycle']:.2f} over the whole cycle")
+    print(f"knee flexion at strike: {gait['at_strike_deg']['knee_flexion']:.1f} deg")
     print(f"wrote {out}")
 
 

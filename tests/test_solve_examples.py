@@ -89,6 +89,28 @@ def test_stride_files_follow_the_contract(run):
     assert abs(q[k, i_tx] - q[0, i_tx] - summary["stairs"]["step_length"]) <= slack
 
 
+def test_gait_numbers_are_those_of_the_files(run):
+    """summary.json's gait block, recomputed from motion.csv, torques.csv and contacts.csv."""
+    _, out, _, _ = run
+    summary = json.loads((out / "summary.json").read_text())
+    gait, names, mass = summary["gait"], [d["name"] for d in summary["dofs"]], summary["body_mass"]
+    t, q = read_dof_table(out / "motion.csv", names)
+    _, tau = read_dof_table(out / "torques.csv", names)
+    assert gait["at_strike_deg"]["knee_flexion"] == pytest.approx(np.degrees(q[0, names.index("knee_flexion_l")]))
+    stance = t <= summary["step_time"] + summary["double_support_time"] + 1e-9
+    knee = -tau[:, names.index("knee_flexion_l")] / mass
+    assert gait["peak_moment_N_m_per_kg"]["knee_extensor_stance"] == pytest.approx(np.max(knee[stance]))
+    assert gait["peak_moment_N_m_per_kg"]["knee_extensor_cycle"] == pytest.approx(np.max(knee))
+    fz: dict[float, float] = {}
+    for c in read_contacts(out / "contacts.csv"):
+        fz[c["time"]] = fz.get(c["time"], 0.0) + c["fz"]
+    weight = mass * 9.81
+    both = [f / weight for f in fz.values()]
+    spans = gait["vertical_ground_force_bw"]
+    assert min(spans["double_support"][0], spans["single_support"][0]) == pytest.approx(min(both), rel=1e-6)
+    assert max(spans["double_support"][1], spans["single_support"][1]) == pytest.approx(max(both), rel=1e-6)
+
+
 def test_torques_are_recomputed_by_an_independent_engine(run):
     """Only the files and Pinocchio: the torques and the ground balancing the body."""
     _, out, _, _ = run

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,19 @@ def test_seed_example_reads_with_the_seed_values():
     assert (task.stairs.step_length, task.stairs.step_height, task.motion.step_time) == (0.254, 0.165, 0.5)
     assert task.solver.name == "ipopt"
     assert set(task.all_terms) - set(task.terms) == {"strike_knee_flexion"}  # every seed term on; ours off
+
+
+def test_a_task_file_with_only_the_required_keys_is_the_seed_example(tmp_path):
+    """Left-out values take the shipped example's settings (those every measured variant
+    converged with), so a minimal file solves the same problem the same way."""
+    minimal = tmp_path / "minimal.toml"
+    minimal.write_text("[stairs]\nstep_length = 0.254\nstep_height = 0.165\n\n[motion]\nstep_time = 0.5\n")
+    mine, seed = read_task(minimal), read_task(EXAMPLES / "stair_climb.toml")
+    assert (mine.stairs, mine.motion, mine.discretization, mine.objective) == (
+        seed.stairs, seed.motion, seed.discretization, seed.objective)
+    assert mine.all_terms == seed.all_terms and mine.terms == seed.terms
+    ignore = {"max_time_s": 0.0}  # the example's own time limit
+    assert replace(mine.solver, **ignore) == replace(seed.solver, **ignore)
 
 
 def test_no_stair_avoidance_example_switches_only_that_term_off():

@@ -121,7 +121,9 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
 
 
 def read_task(path: str | Path) -> StairTask:
-    """Load and check a task file; raises InputError on the first problem."""
+    """Load and check a task file; raises InputError on the first problem. A value a file
+    leaves out takes the shipped seed example's (``examples/stair_climb.toml``), the
+    settings every measured variant converged with (README, "What if?")."""
     source = str(path)
     data = load_toml(Path(path))
     root = Table(data, source, "")
@@ -143,7 +145,7 @@ def read_task(path: str | Path) -> StairTask:
     motion = Motion(
         step_time=mo.number("step_time", positive=True, high=5.0),
         double_support=mo.number("double_support", 0.15, low=0.02, high=0.6),
-        toe_setback=mo.number("toe_setback", 0.03, low=0.0, high=0.2),
+        toe_setback=mo.number("toe_setback", 0.04, low=0.0, high=0.2),
         step_width=mo.number("step_width", positive=True, high=0.6) if mo.has("step_width") else None,
     )
     mo.raw("step_width", None)
@@ -156,20 +158,20 @@ def read_task(path: str | Path) -> StairTask:
     solver = SolverOptions(
         name=so.string("name", "ipopt", choices=SOLVERS),
         max_iterations=so.integer("max_iterations", 3000, low=1),
-        tolerance=so.number("tolerance", 1e-6, positive=True),
-        hessian=so.string("hessian", "limited-memory", choices=HESSIANS),
+        tolerance=so.number("tolerance", 1e-4, positive=True),
+        hessian=so.string("hessian", "exact", choices=HESSIANS),
         max_time_s=so.number("max_time_s", 1800.0, positive=True),
         options=dict(options),
-        start_iterations=so.integer("start_iterations", 0, low=0),
+        start_iterations=so.integer("start_iterations", 50, low=0),
     )
     so.done()
 
     di = root.table("discretization", {})
     disc = Discretization(
-        control_points=di.integer("control_points", 10, low=5, high=60),
+        control_points=di.integer("control_points", 14, low=5, high=60),
         nodes=di.integer("nodes", 31, low=6, high=400),
         check_factor=di.integer("check_factor", 4, low=4, high=50),
-        double_support_nodes=di.integer("double_support_nodes", 0, low=0, high=100),
+        double_support_nodes=di.integer("double_support_nodes", 8, low=0, high=100),
         refine=di.integer("refine", 6, low=0, high=10),
     )
     di.done()
