@@ -5,7 +5,8 @@ one after another, ≈ 17 min on 2 cores). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed (or another body from
 ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
-the dynamic solve time, the effort, and the violated terms; then the median and the sum
+the dynamic solve time, the effort, the knee's flexion at its strike and its peak stance
+extensor moment (``summary.json``'s gait block), and the violated terms; then the median and the sum
 of the dynamic solve times (single cases move ±20–40 % with any change of IPOPT's path,
 so compare changes on these).
 """
@@ -13,6 +14,7 @@ so compare changes on these).
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import statistics
 import tempfile
@@ -21,7 +23,7 @@ from pathlib import Path
 
 from predyn.model.human import build
 from predyn.model.io import model_to_toml
-from predyn.rundir import summary
+from predyn.rundir import write_run
 from predyn.study import run_study
 from predyn.task.config import read_task
 
@@ -74,12 +76,16 @@ def main() -> None:
             start = time.perf_counter()
             result = run_study(task)
             wall = time.perf_counter() - start
-            s = summary(result)
+            write_run(result, Path(tmp) / "run")  # as `predyn solve` writes it: summary.json with its gait block
+            s = json.loads((Path(tmp) / "run" / "summary.json").read_text())
+        gait = s["gait"]
         failing = [c.describe() for c in result.checks.values() if c.enabled and not c.ok]
         rounds = " + ".join(str(r["iterations"]) for r in s["rounds"])
         print(f"{name:26s} {s['solver_status']:28s} check {'passes' if s['check_ok'] else 'FAILS '}  "
               f"its {rounds:24s} dynamic {s['solve_time_s']:6.1f} s  wall {wall:6.1f} s  "
-              f"effort {s['objective']:8.1f}  {'; '.join(failing)}", flush=True)
+              f"effort {s['objective']:8.1f}  knee at strike {gait['at_strike_deg']['knee_flexion']:5.1f}°  "
+              f"stance knee extensor {gait['peak_moment_N_m_per_kg']['knee_extensor_stance']:4.2f} N·m/kg  "
+              f"{'; '.join(failing)}", flush=True)
         times.append(s["solve_time_s"])
     print(f"dynamic solve over {len(times)}: median {statistics.median(times):.1f} s, sum {sum(times):.1f} s")
 
