@@ -9,7 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 # CasADi's OpenBLAS (under IPOPT's MUMPS) would spin its idle threads for long after each
 # call, on the cores CasADi's own threads evaluate the node Hessians on: let them sleep
 # almost at once (2^4 cycles). Read when the library loads; a user's value is kept.
-# Measured: the default benchmark 66.9 → 64.3 s, system time 28 → 3 s (README, Speed).
+# Measured: the default benchmark 66.9 → 64.3 s, system time 28 → 3 s (docs/experiments.md, Speed).
 os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 
 try:

@@ -52,7 +52,7 @@ WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound
 # the barrier parameter the exact phase after the limited-memory start begins at: that start
 # ends short of a solution, and at WARM_START's 1e-5 (IPOPT's last value) the long exact
 # descent hugged the bounds; 1e-4: median dynamic solve 59 → 50 s over the default and nine
-# variants (README, Speed)
+# variants (docs/experiments.md, "The exact phase's barrier parameter")
 EXACT_PHASE_MU = 1e-4
 
 
