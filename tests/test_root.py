@@ -9,7 +9,7 @@ import numpy as np
 
 from predyn.dynamics.kinematics import link_poses
 from predyn.model.io import load_model
-from predyn.optim.bspline import basis, pinned_index
+from predyn.optim.bspline import MIN_SPANS_BEFORE_PIN, basis, breakpoints, pinned_index
 from predyn.optim.plan import StepPlan
 from predyn.task.config import read_task
 
@@ -55,3 +55,20 @@ def test_pinned_knot_lets_a_profile_be_constant_from_the_lift_off():
     values = basis(times, n_ctrl, t_end, 0, pinned=lift_off) @ p
     assert np.max(np.abs(values[times >= lift_off] - 0.25)) < 1e-12
     assert np.max(np.abs(values[times < lift_off - 0.01] - 0.25)) > 0.1
+
+
+def test_pinned_knot_leaves_at_least_two_spans_before_it():
+    t_end, lift_off = 0.5, 0.075
+    for n_ctrl in (10, 12):  # a uniform spacing would put one span before the lift-off: even on each side
+        u = breakpoints(n_ctrl, t_end, lift_off)
+        first = pinned_index(n_ctrl, t_end, lift_off)
+        assert len(u) == n_ctrl - 2 and u[0] == 0.0 and u[-1] == t_end
+        assert u[first] == lift_off and first == MIN_SPANS_BEFORE_PIN
+        assert np.ptp(np.diff(u[:first + 1])) < 1e-12 and np.ptp(np.diff(u[first:])) < 1e-12
+    for n_ctrl in (14, 16, 18):  # two or more: the uniform knots, the nearest one moved onto the lift-off
+        uniform = np.linspace(0.0, t_end, n_ctrl - 2)
+        nearest = 1 + int(np.argmin(np.abs(uniform[1:-1] - lift_off)))
+        uniform[nearest] = lift_off
+        assert nearest >= MIN_SPANS_BEFORE_PIN and np.array_equal(breakpoints(n_ctrl, t_end, lift_off), uniform)
+    assert list(breakpoints(5, t_end, lift_off)) == [0.0, lift_off, t_end]  # one interior knot: pinned
+    assert np.ptp(np.diff(breakpoints(14, t_end, None))) < 1e-12

@@ -12,18 +12,29 @@ from __future__ import annotations
 import numpy as np
 
 DEGREE = 3
+# Control points 0 … k − 1 alone shape a profile before the pinned knot k, the others are
+# shared with what follows it. With one span (k = 1) the leading foot's toe joint, fixed from
+# the lift-off on, could only move as c (1 − t/t_ds)³ through double support (its angle,
+# speed and acceleration at the strike tied to one number), and the seed's case failed with
+# 10 and 12 control points (README, "What if?").
+MIN_SPANS_BEFORE_PIN = 2
 
 
 def breakpoints(n_ctrl: int, duration: float, pinned: float | None = None) -> np.ndarray:
     """The n_ctrl − 2 distinct knots on [0, duration] (s): uniform, the interior one nearest
-    ``pinned`` moved onto it."""
+    ``pinned`` moved onto it — unless that one is the first interior knot and there are
+    more: then ``MIN_SPANS_BEFORE_PIN`` even spans before ``pinned`` and the rest even after it."""
     if n_ctrl < DEGREE + 1:
         raise ValueError(f"a cubic B-spline needs at least {DEGREE + 1} control points")
     inner = np.linspace(0.0, duration, n_ctrl - DEGREE + 1)
-    if pinned is not None and 0.0 < pinned < duration and len(inner) > 2:
-        k = 1 + int(np.argmin(np.abs(inner[1:-1] - pinned)))
+    if pinned is None or not 0.0 < pinned < duration or len(inner) <= 2:
+        return inner
+    k = 1 + int(np.argmin(np.abs(inner[1:-1] - pinned)))
+    if k >= MIN_SPANS_BEFORE_PIN or len(inner) <= MIN_SPANS_BEFORE_PIN + 1:
         inner[k] = pinned
-    return inner
+        return inner
+    return np.concatenate([np.linspace(0.0, pinned, MIN_SPANS_BEFORE_PIN + 1)[:-1],
+                           np.linspace(pinned, duration, len(inner) - MIN_SPANS_BEFORE_PIN)])
 
 
 def pinned_index(n_ctrl: int, duration: float, pinned: float) -> int:
