@@ -1,7 +1,7 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
 Run: ``python benchmarks/bench_whatif.py [NAME ...] [--list]`` (default: every variant,
-one after another, ≈ 10 min on 2 cores). Each variant is the shipped
+one after another, ≈ 17 min on 2 cores). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed (or another body from
 ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),

@@ -168,7 +168,7 @@ def read_task(path: str | Path) -> StairTask:
 
     di = root.table("discretization", {})
     disc = Discretization(
-        control_points=di.integer("control_points", 12, low=5, high=60),
+        control_points=di.integer("control_points", 14, low=5, high=60),
         nodes=di.integer("nodes", 31, low=6, high=400),
         check_factor=di.integer("check_factor", 4, low=4, high=50),
         double_support_nodes=di.integer("double_support_nodes", 8, low=0, high=100),
