@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -29,8 +28,7 @@ def test_a_task_file_with_only_the_required_keys_is_the_seed_example(tmp_path):
     assert (mine.stairs, mine.motion, mine.discretization, mine.objective) == (
         seed.stairs, seed.motion, seed.discretization, seed.objective)
     assert mine.all_terms == seed.all_terms and mine.terms == seed.terms
-    ignore = {"max_time_s": 0.0}  # the example's own time limit
-    assert replace(mine.solver, **ignore) == replace(seed.solver, **ignore)
+    assert mine.solver == seed.solver
 
 
 def test_no_stair_avoidance_example_switches_only_that_term_off():

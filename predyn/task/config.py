@@ -160,7 +160,7 @@ def read_task(path: str | Path) -> StairTask:
         max_iterations=so.integer("max_iterations", 3000, low=1),
         tolerance=so.number("tolerance", 1e-4, positive=True),
         hessian=so.string("hessian", "exact", choices=HESSIANS),
-        max_time_s=so.number("max_time_s", 1800.0, positive=True),
+        max_time_s=so.number("max_time_s", 900.0, positive=True),
         options=dict(options),
         start_iterations=so.integer("start_iterations", 50, low=0),
     )
