@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from predyn.tables import CONTACT_COLUMNS
+
 LEG = "l"
 # published stair-ascent values at the seed's kind of stair (each with its source)
 PUBLISHED = {
@@ -31,10 +33,11 @@ def _span(values: np.ndarray) -> list[float]:
 
 def vertical_force(contacts: Sequence[Sequence], weight: float) -> tuple[np.ndarray, np.ndarray]:
     """Sample times (s) and the vertical ground force of both feet added (body weights) from
-    contact rows [time, foot, link, fx, fy, fz, …]."""
+    contact rows in :data:`~predyn.tables.CONTACT_COLUMNS` order."""
+    at, fz = CONTACT_COLUMNS.index("time"), CONTACT_COLUMNS.index("fz")
     total: dict[float, float] = {}
     for row in contacts:
-        total[float(row[0])] = total.get(float(row[0]), 0.0) + float(row[5])
+        total[float(row[at])] = total.get(float(row[at]), 0.0) + float(row[fz])
     times = np.array(sorted(total))
     return times, np.array([total[t] for t in times]) / weight
 
