@@ -56,6 +56,14 @@ def test_the_exact_phase_restarts_at_its_own_barrier_value_unless_the_task_sets_
     assert EXACT_PHASE_MU != WARM_START["mu_init"]
 
 
+@pytest.mark.parametrize("given, used", [({}, 0), ({"mumps_pivot_order": 2}, 2)])
+def test_mumps_orders_by_approximate_minimum_degree_unless_the_task_says_otherwise(tmp_path, given, used):
+    log = tmp_path / "ipopt.log"  # IPOPT's own account of the ordering MUMPS used
+    options = {"output_file": str(log), "file_print_level": 7, **given}
+    assert solve_casadi(_rosenbrock_on_a_disc(), _options(options=options)).converged
+    assert f"MUMPS used permuting_scaling 0 and pivot_order {used}." in log.read_text()
+
+
 def test_an_iteration_limit_is_not_reported_as_convergence():
     report = solve_casadi(_rosenbrock_on_a_disc(), _options(hessian="limited-memory", max_iterations=3))
     assert not report.converged and report.status == "Maximum_Iterations_Exceeded"

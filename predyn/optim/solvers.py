@@ -133,6 +133,11 @@ def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
             # 30 % of the KKT solve time at full size for nothing (README, Speed)
             "ipopt.mumps_scaling": 0,
             "ipopt.mumps_permuting_scaling": 0,
+            # MUMPS's approximate minimum degree ordering: the automatic choice (AMF here) gave
+            # the limited-memory phase's KKT matrix a factor of 3.5 M entries, AMD 1.0 M (its KKT
+            # solves 4× faster); the exact phase's 24 % faster; the same iterates to rounding
+            # (docs/experiments.md, "MUMPS's ordering")
+            "ipopt.mumps_pivot_order": 0,
             "print_time": False,
         }
         opts.update({f"ipopt.{k}": v for k, v in options.options.items()})
