@@ -135,8 +135,8 @@ def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
             "ipopt.mumps_permuting_scaling": 0,
             # MUMPS's approximate minimum degree ordering: the automatic choice (AMF here) gave
             # the limited-memory phase's KKT matrix a factor of 3.5 M entries, AMD 1.0 M (its KKT
-            # solves 4× faster); the exact phase's 24 % faster; the same iterates to rounding
-            # (docs/experiments.md, "MUMPS's ordering")
+            # solves 4× faster), and the exact phase's KKT solves 24 % faster; the same optima,
+            # paths equal to rounding until late iterations (docs/experiments.md, "MUMPS's ordering")
             "ipopt.mumps_pivot_order": 0,
             "print_time": False,
         }
