@@ -1,7 +1,8 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
-Run: ``python benchmarks/bench_whatif.py [NAME ...] [--list]`` (default: every variant,
-one after another, ≈ 17 min on 2 cores). Each variant is the shipped
+Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list]`` (default: the ten
+variants of the README's first table, one after another, ≈ 17–40 min on 2 cores; ``--wide``
+adds the nine further from the seed's stair, the README's second table). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed (or another body from
 ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
@@ -43,12 +44,24 @@ VARIANTS: dict[str, dict[str, str] | tuple[float, float, str]] = {
     "body 1.60 m 60 kg female": (1.60, 60.0, "female"),
     "body 1.90 m 95 kg male": (1.90, 95.0, "male"),
 }
+WIDER: dict[str, dict[str, str] | tuple[float, float, str]] = {
+    "riser 0.250 m": {"step_height": "0.250"},
+    "riser 0.080 m": {"step_height": "0.080"},
+    "tread 0.400 m": {"step_length": "0.400"},
+    "tread 0.180 m": {"step_length": "0.180"},
+    "1.0 s per step": {"step_time": "1.0"},
+    "0.4 s per step": {"step_time": "0.4"},
+    "double support 0.3": {"double_support": "0.3"},
+    "body 1.75 m 110 kg male": (1.75, 110.0, "male"),
+    "41 nodes": {"nodes": "41"},
+}
+ALL = {**VARIANTS, **WIDER}
 
 
 def variant_config(name: str, folder: Path) -> Path:
     """The default task file with the variant's change, written into ``folder``."""
     text = DEFAULT.read_text()
-    change = VARIANTS[name]
+    change = ALL[name]
     if isinstance(change, tuple):
         model = folder / "model.toml"
         model.write_text(model_to_toml(build(*change)))
@@ -64,13 +77,18 @@ def variant_config(name: str, folder: Path) -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help="variants to run (default: all; see --list)")
+    ap.add_argument("--wide", action="store_true", help="add the nine variants further from the seed's stair")
     ap.add_argument("--list", action="store_true", help="print the variants' names and stop")
     args = ap.parse_args()
+    names = args.names or list(VARIANTS) + (list(WIDER) if args.wide else [])
     if args.list:
-        print("\n".join(VARIANTS))
+        print("\n".join(ALL))
         return
+    unknown = [n for n in names if n not in ALL]
+    if unknown:
+        ap.error(f"unknown variant {unknown[0]!r}; the variants are: {', '.join(ALL)}")
     times = []
-    for name in args.names or list(VARIANTS):
+    for name in names:
         with tempfile.TemporaryDirectory() as tmp:
             task = read_task(variant_config(name, Path(tmp)))
             start = time.perf_counter()

@@ -7,6 +7,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from predyn import __version__
 from predyn.errors import InputError
 from predyn.model.io import load_model, model_to_toml
 from predyn.tables import write_atomic
+
+if TYPE_CHECKING:
+    from predyn.study import StudyResult
 
 
 def _model_arg(p: argparse.ArgumentParser) -> None:
@@ -88,9 +92,21 @@ def cmd_solve(args: argparse.Namespace) -> int:
     result = run_study(task, quiet=args.quiet)
     write_run(result, Path(args.out))
     if not args.quiet:
-        print(f"{result.status} ({result.report.status}), {result.report.iterations} iterations, "
-              f"{time.perf_counter() - start:.1f} s; check {'passed' if result.check_ok else 'FAILED'}; wrote {args.out}")
+        print(outcome_line(result, time.perf_counter() - start, args.out))
     return 0 if result.success else 1
+
+
+def outcome_line(result: StudyResult, seconds: float, out: str) -> str:
+    """The last line of a solve: the verdict first (``passed`` only when the solver
+    converged and every term passes the dense check), then what the solver said."""
+    from predyn.rundir import failure_reasons
+
+    said = f"{result.report.status}, {result.report.iterations} iterations, {seconds:.1f} s"
+    if result.success:
+        return f"passed: {said}; every term passes the dense check; wrote {out}"
+    reasons = failure_reasons(result)
+    shown = "; ".join(reasons[:3]) + (f"; and {len(reasons) - 3} more" if len(reasons) > 3 else "")
+    return f"FAILED: {said}; {shown}; wrote {out} (its FAILED file names every reason)"
 
 
 def parser() -> argparse.ArgumentParser:

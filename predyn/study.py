@@ -87,7 +87,7 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     plan = StepPlan(model, task)
     rough = Transcription.decision_vector(rough_posture(plan, task.discretization.control_points))
     tr = Transcription(model, task, dynamic=False, reference=rough)
-    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, {})
+    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, start_iterations=0)
     problem = _problem(tr, rough)
     pulled = solve_casadi(penalty_problem(problem), options)
     problem.x0 = pulled.x

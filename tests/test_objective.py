@@ -20,7 +20,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 
 def transcription(weight: float) -> Transcription:
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4), objective=Objective(weight))
+    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4, 0, 0), objective=Objective(weight))
     return Transcription(load_model(), task, dynamic=True)
 
 
@@ -71,7 +71,7 @@ def test_first_guess_objective_pulls_toward_its_reference_posture():
     from predyn.optim.transcription import POSTURE_WEIGHT
 
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4))
+    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4, 0, 0))
     model = load_model()
     rng = np.random.default_rng(11)
     x = rng.normal(0, 0.1, (model.n_dof - 6) * 7)

@@ -22,7 +22,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 
 def test_failing_times_become_nodes_and_the_rounds_add_up():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, refine=2),
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 2),
                                solver=dataclasses.replace(task.solver, max_iterations=3))
     tr = Transcription(load_model(), task, dynamic=True)
     x = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl))
@@ -48,7 +48,7 @@ def test_failing_times_become_nodes_and_the_rounds_add_up():
 
 def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_zero():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4))
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 0))
     tr = Transcription(load_model(), task, dynamic=True)
     finer = tr.refined((0.123,))
     old, new = tr.nlp()[3], finer.nlp()[3]
@@ -65,7 +65,7 @@ def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_ze
 
 def test_no_round_after_a_failed_solve():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, refine=2))
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 2))
     tr = Transcription(load_model(), task, dynamic=True)
     x = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl))
     failed = SolverReport(x, False, "Maximum_Iterations_Exceeded", 40, 0.0, 1.0)
@@ -75,7 +75,7 @@ def test_no_round_after_a_failed_solve():
 
 def test_a_refined_transcription_shares_the_node_functions():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4))
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 0))
     tr = Transcription(load_model(), task, dynamic=True)
     derivatives = tr.node_derivatives
     new = tr.refined((0.123,))

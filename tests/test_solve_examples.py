@@ -144,8 +144,10 @@ def test_progress_says_each_phase_and_the_outcome(run):
     first = summary["first_guess"]
     assert f"first guess: {first['solver_status']}, {first['iterations']} iterations" in text
     assert re.search(r"iter +0 +objective", text) and re.search(r"iter +25 +objective", text)
-    assert f"({summary['solver_status']}), {summary['iterations']} iterations" in text
-    assert ("check passed" in text) == summary["check_ok"]
+    last = text.strip().splitlines()[-1]
+    assert f"{summary['solver_status']}, {summary['iterations']} iterations" in last
+    passed = summary["status"] == "optimal" and summary["check_ok"]
+    assert last.startswith("passed: " if passed else "FAILED: ")
 
 
 def test_sqpmethod_solves_the_stair_problem_and_reports_its_own_status(tmp_path):

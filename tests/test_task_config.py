@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from predyn.cli import main
-from predyn.task.config import read_task
+from predyn.task.config import Discretization, Objective, SolverOptions, read_task
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -29,6 +29,8 @@ def test_a_task_file_with_only_the_required_keys_is_the_seed_example(tmp_path):
         seed.stairs, seed.motion, seed.discretization, seed.objective)
     assert mine.all_terms == seed.all_terms and mine.terms == seed.terms
     assert mine.solver == seed.solver
+    # the typed values' own defaults are the file's: code that builds a task gets the same
+    assert (mine.solver, mine.discretization, mine.objective) == (SolverOptions(), Discretization(), Objective())
 
 
 def test_no_stair_avoidance_example_switches_only_that_term_off():

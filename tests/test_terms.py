@@ -28,7 +28,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 @pytest.fixture(scope="module")
 def tr():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4))
+    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 0))
     return Transcription(load_model(), task, dynamic=True)
 
 

@@ -18,7 +18,6 @@ SOLVERS = ("ipopt", "sqpmethod", "snopt")
 HESSIANS = ("limited-memory", "exact")
 RISER = (0.05, 0.30)  # m, what a person can climb step by step
 TREAD = (0.15, 0.50)
-DEFAULT_SMOOTHNESS = 1e-7  # weight of the jerk regularization (see Objective)
 
 # term name → its parameters and their defaults (units in the README's term table)
 TERM_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -57,22 +56,26 @@ class Motion:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    name: str
-    max_iterations: int
-    tolerance: float
-    hessian: str
-    max_time_s: float
-    options: dict[str, Any]
-    start_iterations: int = 0  # IPOPT, exact Hessian: limited-memory iterations first, then warm-started exact
+    """How the NLP is solved; the defaults are a task file's (its ``[solver]`` table)."""
+
+    name: str = "ipopt"
+    max_iterations: int = 3000
+    tolerance: float = 1e-4  # IPOPT's optimality tolerance
+    hessian: str = "exact"
+    max_time_s: float = 900.0  # s of wall time
+    options: dict[str, Any] = field(default_factory=dict)  # passed to the solver as they are
+    start_iterations: int = 50  # IPOPT, exact Hessian: limited-memory iterations first, then warm-started exact
 
 
 @dataclass(frozen=True)
 class Discretization:
-    control_points: int
-    nodes: int
-    check_factor: int  # the dense check grid has check_factor × more intervals than the nodes
-    double_support_nodes: int = 0  # extra nodes spread evenly inside double support
-    refine: int = 0  # rounds: a node where the dense check found a term violated, then a warm re-solve
+    """Profiles and nodes; the defaults are a task file's (its ``[discretization]`` table)."""
+
+    control_points: int = 14  # of each DOF's cubic B-spline
+    nodes: int = 31  # evenly spread over the step, before the double-support ones
+    check_factor: int = 4  # the dense check grid has check_factor × more intervals than the nodes
+    double_support_nodes: int = 8  # extra nodes spread evenly inside double support
+    refine: int = 6  # rounds: a node where the dense check found a term violated, then a warm re-solve
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,7 @@ class Objective:
     """What the solver minimizes: the seed's dynamic effort plus ``smoothness`` × the
     dimensionless jerk of the joint profiles (0 switches it off)."""
 
-    smoothness: float = 0.0
+    smoothness: float = 1e-7
 
 
 @dataclass(frozen=True)
@@ -155,29 +158,31 @@ def read_task(path: str | Path) -> StairTask:
     options = so.raw("options", {})
     if not isinstance(options, dict):
         raise so.fail("expected a table of solver options", "options")
+    d = SolverOptions()
     solver = SolverOptions(
-        name=so.string("name", "ipopt", choices=SOLVERS),
-        max_iterations=so.integer("max_iterations", 3000, low=1),
-        tolerance=so.number("tolerance", 1e-4, positive=True),
-        hessian=so.string("hessian", "exact", choices=HESSIANS),
-        max_time_s=so.number("max_time_s", 900.0, positive=True),
+        name=so.string("name", d.name, choices=SOLVERS),
+        max_iterations=so.integer("max_iterations", d.max_iterations, low=1),
+        tolerance=so.number("tolerance", d.tolerance, positive=True),
+        hessian=so.string("hessian", d.hessian, choices=HESSIANS),
+        max_time_s=so.number("max_time_s", d.max_time_s, positive=True),
         options=dict(options),
-        start_iterations=so.integer("start_iterations", 50, low=0),
+        start_iterations=so.integer("start_iterations", d.start_iterations, low=0),
     )
     so.done()
 
     di = root.table("discretization", {})
+    dd = Discretization()
     disc = Discretization(
-        control_points=di.integer("control_points", 14, low=5, high=60),
-        nodes=di.integer("nodes", 31, low=6, high=400),
-        check_factor=di.integer("check_factor", 4, low=4, high=50),
-        double_support_nodes=di.integer("double_support_nodes", 8, low=0, high=100),
-        refine=di.integer("refine", 6, low=0, high=10),
+        control_points=di.integer("control_points", dd.control_points, low=5, high=60),
+        nodes=di.integer("nodes", dd.nodes, low=6, high=400),
+        check_factor=di.integer("check_factor", dd.check_factor, low=4, high=50),
+        double_support_nodes=di.integer("double_support_nodes", dd.double_support_nodes, low=0, high=100),
+        refine=di.integer("refine", dd.refine, low=0, high=10),
     )
     di.done()
 
     ob = root.table("objective", {})
-    objective = Objective(smoothness=ob.number("smoothness", DEFAULT_SMOOTHNESS, low=0.0, high=1.0))
+    objective = Objective(smoothness=ob.number("smoothness", Objective().smoothness, low=0.0, high=1.0))
     ob.done()
 
     terms, all_terms = _terms(root.table("terms", {}))
