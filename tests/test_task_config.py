@@ -50,6 +50,7 @@ BAD = [
     ("[discretization]", "[terms.teleport]\nenabled = false\n\n[discretization]", "terms", "unknown term 'teleport'"),
     ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",
      "terms.strike_knee_flexion.min_deg", "beyond the knee's range"),
+    ("[model]", 'loads = [{ link = "spine4_rotation", mass = 20.0 }]\n\n[model]', "loads", "not supported"),
 ]
 
 
