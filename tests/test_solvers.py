@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from predyn.optim import solvers
-from predyn.optim.solvers import EXACT_PHASE_MU, WARM_START, Problem, resolve, solve, solve_casadi
+from predyn.optim.solvers import WARM_START, Problem, resolve, solve, solve_casadi
 from predyn.task.config import SolverOptions
 
 
@@ -40,7 +40,7 @@ def test_two_phase_counts_both_phases_and_reports_the_last_status():
     assert abs(report.x @ report.x - 1.5) < 1e-7  # the disc excludes (1, 1): the optimum is on its edge
 
 
-def test_the_exact_phase_restarts_at_its_own_barrier_value_unless_the_task_sets_one(monkeypatch):
+def test_the_exact_phase_restarts_at_the_warm_start_barrier_value_unless_the_task_sets_one(monkeypatch):
     started: list[dict] = []
     real = solvers._solve_once
 
@@ -49,11 +49,10 @@ def test_the_exact_phase_restarts_at_its_own_barrier_value_unless_the_task_sets_
         return real(problem, options, *args, **kw)
 
     monkeypatch.setattr(solvers, "_solve_once", recording)
-    for given, expected in (({}, EXACT_PHASE_MU), ({"mu_init": 0.01}, 0.01)):
+    for given, expected in (({}, WARM_START["mu_init"]), ({"mu_init": 0.01}, 0.01)):
         started.clear()
         assert solve_casadi(_rosenbrock_on_a_disc(), _options(start_iterations=4, options=given)).converged
         assert [s.get("mu_init") for s in started] == [given.get("mu_init"), expected]
-    assert EXACT_PHASE_MU != WARM_START["mu_init"]
 
 
 @pytest.mark.parametrize("given, used", [({}, 0), ({"mumps_pivot_order": 2}, 2)])

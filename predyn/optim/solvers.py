@@ -46,14 +46,14 @@ def _finite(report: SolverReport, problem: Problem) -> SolverReport:
     f0 = float(ca.Function("f", [problem.nlp["x"]], [problem.nlp["f"]])(x0))
     return replace(report, x=x0, objective=f0, converged=False, multipliers=None, non_finite=True)
 
-# IPOPT options that restart an interior point close to where a previous solve stopped
-WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
+# IPOPT options that restart an interior point close to where a previous solve stopped: the
+# exact phase after the limited-memory start, and each refinement round. The barrier parameter
+# restarts at 1e-4, not at IPOPT's last value (1e-5 at this tolerance): from 1e-5 the exact
+# phase's long descent hugged the bounds (median dynamic solve 59 → 50 s over the default and
+# nine variants), and the 0.200 m riser's second refinement round ended Infeasible_Problem_Detected
+# (docs/experiments.md, "The warm restarts' barrier parameter")
+WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
-# the barrier parameter the exact phase after the limited-memory start begins at: that start
-# ends short of a solution, and at WARM_START's 1e-5 (IPOPT's last value) the long exact
-# descent hugged the bounds; 1e-4: median dynamic solve 59 → 50 s over the default and nine
-# variants (docs/experiments.md, "The exact phase's barrier parameter")
-EXACT_PHASE_MU = 1e-4
 
 
 @dataclass
@@ -169,7 +169,7 @@ def solve_casadi(problem: Problem, options: SolverOptions, progress: Progress | 
 
     IPOPT with an exact Hessian and ``start_iterations`` > 0 runs that many cheap
     limited-memory iterations first, then restarts warm (iterate and multipliers, the
-    barrier parameter at :data:`EXACT_PHASE_MU` unless ``options.options`` sets
+    barrier parameter at :data:`WARM_START`'s unless ``options.options`` sets
     ``mu_init``) with the exact Hessian; the report adds both phases up and carries the
     last one's status.
     """
@@ -184,8 +184,7 @@ def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | No
     if first.converged or first.non_finite:
         return first
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
-                   max_iterations=max(options.max_iterations - first.iterations, 1),
-                   options={"mu_init": EXACT_PHASE_MU, **options.options})
+                   max_iterations=max(options.max_iterations - first.iterations, 1))
     second = resolve(replace(problem, x0=first.x), rest, first.multipliers, progress, first.iterations)
     second.iterations += first.iterations
     second.seconds += first.seconds
