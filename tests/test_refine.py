@@ -102,3 +102,8 @@ def test_the_failed_file_names_a_refinement_round_that_did_not_converge():
     assert failure_reasons(result) == [
         "refinement round 2: Infeasible_Problem_Detected; the files hold the motion of round 1",
         "zmp 0.00027 × body weight at t = 0.0312 s (normal_force), beyond its tolerance 1e-06"]
+    from predyn.cli import outcome_line  # the solve's last line: the verdict, then the reasons
+
+    assert outcome_line(result, 12.04, "runs/x") == (
+        "FAILED: Solve_Succeeded, 371 iterations, 12.0 s; " + "; ".join(failure_reasons(result))
+        + "; wrote runs/x (its FAILED file names every reason)")
