@@ -129,10 +129,15 @@ def parser() -> argparse.ArgumentParser:
     urdf.add_argument("-o", "--out", help="file to write (default: standard output)")
     urdf.set_defaults(func=cmd_model_urdf)
 
-    solve = sub.add_parser("solve", help="predict a stair-climbing stride: the run directory of DESIGN §5")
+    solve = sub.add_parser(
+        "solve", help="predict a stair-climbing stride: the run directory of DESIGN §5",
+        description="Predict one stair step by optimization (first guess, dynamic solve, refinement, "
+                    "dense check of every term) and write the run directory, mirrored into a stride.",
+        epilog="exit codes: 0 converged and every term passes the dense check; 1 the run directory is "
+               "written with a FAILED file naming why; 2 bad input, nothing written")
     solve.add_argument("config", help="task file (TOML), e.g. examples/stair_climb.toml")
-    solve.add_argument("--out", required=True, help="run directory to write")
-    solve.add_argument("--quiet", action="store_true", help="no progress line")
+    solve.add_argument("--out", required=True, help="run directory to write: a new one, or an earlier run's, which is replaced")
+    solve.add_argument("--quiet", action="store_true", help="no progress messages and no final line")
     solve.set_defaults(func=cmd_solve)
 
     inv = sub.add_parser("inverse", help="joint torques of a recorded motion: DIR/torques.csv")
