@@ -130,7 +130,7 @@ def parser() -> argparse.ArgumentParser:
     urdf.set_defaults(func=cmd_model_urdf)
 
     solve = sub.add_parser(
-        "solve", help="predict a stair-climbing stride: the run directory of DESIGN §5",
+        "solve", help="predict a stair-climbing stride: summary.json, motion and torque CSVs, URDF",
         description="Predict one stair step by optimization (first guess, dynamic solve, refinement, "
                     "dense check of every term) and write the run directory, mirrored into a stride.",
         epilog="exit codes: 0 converged and every term passes the dense check; 1 the run directory is "
