@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "examples" / "stair_climb.toml"
 
 # name → (key of the task file → new value) or a body (stature m, mass kg, sex)
-VARIANTS: dict[str, dict[str, str] | tuple[float, float, str]] = {
+Change = dict[str, str] | tuple[float, float, str]
+VARIANTS: dict[str, Change] = {
     "default": {},
     "riser 0.120 m": {"step_height": "0.120"},
     "riser 0.200 m": {"step_height": "0.200"},
@@ -44,7 +45,7 @@ VARIANTS: dict[str, dict[str, str] | tuple[float, float, str]] = {
     "body 1.60 m 60 kg female": (1.60, 60.0, "female"),
     "body 1.90 m 95 kg male": (1.90, 95.0, "male"),
 }
-WIDER: dict[str, dict[str, str] | tuple[float, float, str]] = {
+WIDER: dict[str, Change] = {
     "riser 0.250 m": {"step_height": "0.250"},
     "riser 0.080 m": {"step_height": "0.080"},
     "tread 0.400 m": {"step_length": "0.400"},
@@ -76,7 +77,7 @@ def variant_config(name: str, folder: Path) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("names", nargs="*", help="variants to run (default: all; see --list)")
+    ap.add_argument("names", nargs="*", help="variants to run (default: the first ten; see --list)")
     ap.add_argument("--wide", action="store_true", help="add the nine variants further from the seed's stair")
     ap.add_argument("--list", action="store_true", help="print the variants' names and stop")
     args = ap.parse_args()
