@@ -158,26 +158,26 @@ def read_task(path: str | Path) -> StairTask:
     options = so.raw("options", {})
     if not isinstance(options, dict):
         raise so.fail("expected a table of solver options", "options")
-    d = SolverOptions()
+    solver_defaults = SolverOptions()
     solver = SolverOptions(
-        name=so.string("name", d.name, choices=SOLVERS),
-        max_iterations=so.integer("max_iterations", d.max_iterations, low=1),
-        tolerance=so.number("tolerance", d.tolerance, positive=True),
-        hessian=so.string("hessian", d.hessian, choices=HESSIANS),
-        max_time_s=so.number("max_time_s", d.max_time_s, positive=True),
+        name=so.string("name", solver_defaults.name, choices=SOLVERS),
+        max_iterations=so.integer("max_iterations", solver_defaults.max_iterations, low=1),
+        tolerance=so.number("tolerance", solver_defaults.tolerance, positive=True),
+        hessian=so.string("hessian", solver_defaults.hessian, choices=HESSIANS),
+        max_time_s=so.number("max_time_s", solver_defaults.max_time_s, positive=True),
         options=dict(options),
-        start_iterations=so.integer("start_iterations", d.start_iterations, low=0),
+        start_iterations=so.integer("start_iterations", solver_defaults.start_iterations, low=0),
     )
     so.done()
 
     di = root.table("discretization", {})
-    dd = Discretization()
+    grid_defaults = Discretization()
     disc = Discretization(
-        control_points=di.integer("control_points", dd.control_points, low=5, high=60),
-        nodes=di.integer("nodes", dd.nodes, low=6, high=400),
-        check_factor=di.integer("check_factor", dd.check_factor, low=4, high=50),
-        double_support_nodes=di.integer("double_support_nodes", dd.double_support_nodes, low=0, high=100),
-        refine=di.integer("refine", dd.refine, low=0, high=10),
+        control_points=di.integer("control_points", grid_defaults.control_points, low=5, high=60),
+        nodes=di.integer("nodes", grid_defaults.nodes, low=6, high=400),
+        check_factor=di.integer("check_factor", grid_defaults.check_factor, low=4, high=50),
+        double_support_nodes=di.integer("double_support_nodes", grid_defaults.double_support_nodes, low=0, high=100),
+        refine=di.integer("refine", grid_defaults.refine, low=0, high=10),
     )
     di.done()
 
