@@ -24,7 +24,7 @@ H = 1e-6
 @pytest.fixture(scope="module", params=["dynamic", "kinematic"])
 def setup(request):
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 5, 4, 2, refine=0), objective=Objective(1e-4))
+    task = dataclasses.replace(task, discretization=Discretization(control_points=6, nodes=5, check_factor=4, double_support_nodes=2, refine=0), objective=Objective(smoothness=1e-4))
     rng = np.random.default_rng(5)
     model = load_model()
     rough = Transcription.decision_vector(rough_posture(StepPlan(model, task), 6))

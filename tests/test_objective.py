@@ -20,7 +20,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 
 def transcription(weight: float) -> Transcription:
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4, 0, 0), objective=Objective(weight))
+    task = dataclasses.replace(task, discretization=Discretization(control_points=7, nodes=6, check_factor=4, double_support_nodes=0, refine=0), objective=Objective(smoothness=weight))
     return Transcription(load_model(), task, dynamic=True)
 
 
@@ -71,7 +71,7 @@ def test_first_guess_objective_pulls_toward_its_reference_posture():
     from predyn.optim.transcription import POSTURE_WEIGHT
 
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(7, 6, 4, 0, 0))
+    task = dataclasses.replace(task, discretization=Discretization(control_points=7, nodes=6, check_factor=4, double_support_nodes=0, refine=0))
     model = load_model()
     rng = np.random.default_rng(11)
     x = rng.normal(0, 0.1, (model.n_dof - 6) * 7)

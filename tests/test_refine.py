@@ -15,15 +15,20 @@ from predyn.optim.guess import rough_posture
 from predyn.optim.solvers import SolverReport
 from predyn.optim.transcription import Transcription
 from predyn.study import carried_multipliers, refine
-from predyn.task.config import Discretization, read_task
+from predyn.task.config import Discretization, StairTask, read_task
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 
 
+def _small_task(refine: int) -> StairTask:
+    """The shipped example on 6 control points and 6 nodes, with ``refine`` rounds."""
+    small = Discretization(control_points=6, nodes=6, check_factor=4, double_support_nodes=0, refine=refine)
+    return dataclasses.replace(read_task(EXAMPLE), discretization=small)
+
+
 def test_failing_times_become_nodes_and_the_rounds_add_up():
-    task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 2),
-                               solver=dataclasses.replace(task.solver, max_iterations=3))
+    task = _small_task(refine=2)
+    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, max_iterations=3))
     tr = Transcription(load_model(), task, dynamic=True)
     x = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl))
     before = dense_check(tr, x)
@@ -47,8 +52,7 @@ def test_failing_times_become_nodes_and_the_rounds_add_up():
 
 
 def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_zero():
-    task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 0))
+    task = _small_task(refine=0)
     tr = Transcription(load_model(), task, dynamic=True)
     finer = tr.refined((0.123,))
     old, new = tr.nlp()[3], finer.nlp()[3]
@@ -64,8 +68,7 @@ def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_ze
 
 
 def test_no_round_after_a_failed_solve():
-    task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 2))
+    task = _small_task(refine=2)
     tr = Transcription(load_model(), task, dynamic=True)
     x = tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl))
     failed = SolverReport(x, False, "Maximum_Iterations_Exceeded", 40, 0.0, 1.0)
@@ -74,8 +77,7 @@ def test_no_round_after_a_failed_solve():
 
 
 def test_a_refined_transcription_shares_the_node_functions():
-    task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 0))
+    task = _small_task(refine=0)
     tr = Transcription(load_model(), task, dynamic=True)
     derivatives = tr.node_derivatives
     new = tr.refined((0.123,))

@@ -28,7 +28,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 @pytest.fixture(scope="module")
 def tr():
     task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(6, 6, 4, 0, 0))
+    task = dataclasses.replace(task, discretization=Discretization(control_points=6, nodes=6, check_factor=4, double_support_nodes=0, refine=0))
     return Transcription(load_model(), task, dynamic=True)
 
 
