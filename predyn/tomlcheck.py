@@ -58,17 +58,24 @@ class Table:
             raise self.fail(f"expected a finite number, got {value!r}", key)
         if positive and value <= 0:
             raise self.fail(f"must be positive, got {value!r}", key)
-        if (low is not None and value < low) or (high is not None and value > high):
-            raise self.fail(f"{value!r} is outside the allowed range [{low}, {high}]", key)
+        self._in_range(key, value, low, high)
         return float(value)
 
     def integer(self, key: str, default: Any = ..., *, low: int | None = None, high: int | None = None) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(f"expected an integer, got {value!r}", key)
-        if (low is not None and value < low) or (high is not None and value > high):
-            raise self.fail(f"{value!r} is outside the allowed range [{low}, {high}]", key)
+        self._in_range(key, value, low, high)
         return value
+
+    def _in_range(self, key: str, value: float, low: float | None, high: float | None) -> None:
+        """Refuse ``value`` outside [low, high] (None: no bound on that side), naming the range."""
+        if low is not None and high is not None and not low <= value <= high:
+            raise self.fail(f"{value!r} is outside the allowed range [{low}, {high}]", key)
+        if low is not None and value < low:
+            raise self.fail(f"must be at least {low}, got {value!r}", key)
+        if high is not None and value > high:
+            raise self.fail(f"must be at most {high}, got {value!r}", key)
 
     def string(self, key: str, default: Any = ..., *, choices: Iterable[str] | None = None) -> str:
         value = self.raw(key, default)
