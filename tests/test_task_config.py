@@ -53,6 +53,12 @@ BAD = [
     ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",
      "terms.strike_knee_flexion.min_deg", "beyond the knee's range"),
     ("[model]", 'loads = [{ link = "spine4_rotation", mass = 20.0 }]\n\n[model]', "loads", "not supported"),
+    ('file = ""', 'file = "nobody.toml"', "model.file", "no such file"),
+    # IPOPT is asked at once, before the first guess: the option and what IPOPT allows are named
+    ("tolerance = 1e-4", 'tolerance = 1e-4\noptions = { mu_strategy = "fancy" }', "solver.options.mu_strategy",
+     "ipopt refuses 'fancy': not a valid setting; allowed: monotone, adaptive"),
+    ("tolerance = 1e-4", "tolerance = 1e-4\noptions = { mu_init = 1e-3, mu_nit = 1e-3 }", "solver.options.mu_nit",
+     "No such IPOPT option: mu_nit"),
 ]
 
 

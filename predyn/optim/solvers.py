@@ -119,7 +119,9 @@ class _IterationCallback(ca.Callback):
         return [0]
 
 
-def _casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
+def casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
+    """nlpsol's options for IPOPT or sqpmethod: predyn's own settings, the task's
+    ``solver.options`` over them."""
     if options.name == "ipopt":
         opts = {
             "ipopt.max_iter": options.max_iterations,
@@ -221,7 +223,7 @@ def _derivative_options(name: str, derivatives: dict[str, ca.Function]) -> dict[
 
 def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
-    opts = _casadi_options(options)
+    opts = casadi_options(options)
     if problem.derivatives is not None:
         opts.update(_derivative_options(options.name, problem.derivatives))
     callback = None

@@ -135,6 +135,9 @@ def read_task(path: str | Path) -> StairTask:
     model.done()
     if model_file is not None and not Path(model_file).is_absolute():
         model_file = str((Path(path).parent / model_file).resolve())
+    if model_file is not None and not Path(model_file).is_file():
+        raise InputError(source, "model.file", f"no such file: {model_file} (a relative path is read from the "
+                         "task file's folder; empty: the shipped 50th-percentile male)")
 
     st = root.table("stairs")
     stairs = Stairs(
