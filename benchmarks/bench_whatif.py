@@ -7,7 +7,7 @@ adds the nine further from the seed's stair, the README's second table). Each va
 ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
 the dynamic solve time, the effort, the knee's flexion at its strike and its peak stance
-extensor moment (``summary.json``'s gait block), and the violated terms; then the median and the sum
+extensor moment (``summary.json``'s gait block), and the violated terms; then how many converge and pass, and the median and the sum
 of the dynamic solve times (single cases move ±20–40 % with any change of IPOPT's path,
 so compare changes on these).
 """
@@ -88,7 +88,7 @@ def main() -> None:
     unknown = [n for n in names if n not in ALL]
     if unknown:
         ap.error(f"unknown variant {unknown[0]!r}; the variants are: {', '.join(ALL)}")
-    times = []
+    times, passed = [], 0
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
             task = read_task(variant_config(name, Path(tmp)))
@@ -106,7 +106,9 @@ def main() -> None:
               f"stance knee extensor {gait['peak_moment_N_m_per_kg']['knee_extensor_stance']:4.2f} N·m/kg  "
               f"{'; '.join(failing)}", flush=True)
         times.append(s["solve_time_s"])
-    print(f"dynamic solve over {len(times)}: median {statistics.median(times):.1f} s, sum {sum(times):.1f} s")
+        passed += bool(s["status"] == "optimal" and s["check_ok"])
+    print(f"{passed} of {len(times)} converge and pass; dynamic solve: median {statistics.median(times):.1f} s, "
+          f"sum {sum(times):.1f} s")
 
 
 if __name__ == "__main__":
