@@ -149,7 +149,7 @@ def _chain_of_discs(n: int = 6) -> Problem:
 
 def test_snopt_is_given_the_jacobians_sparsity_and_solves_with_it():
     pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
-    from predyn.optim.solvers import drake_program
+    from predyn.optim.snopt import drake_program
     problem = _chain_of_discs()
     prog, *_ = drake_program(problem)
     (binding,) = prog.generic_constraints()
