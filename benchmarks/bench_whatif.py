@@ -1,10 +1,10 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
-Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list]`` (default: the ten
-variants of the README's first table, one after another, ≈ 17–40 min on 2 cores; ``--wide``
-adds the nine further from the seed's stair, the README's second table). Each variant is the shipped
-``examples/stair_climb.toml`` itself or with one value changed (or another body from
-``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
+Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list]`` (default: the first
+ten variants, ≈ 25–45 min on 2 cores; ``--wide`` adds the nine further from the seed's stair,
+≈ 1 h for the 19 of the README's table). Each variant is the shipped
+``examples/stair_climb.toml`` itself or with one value changed as ``predyn solve --set`` changes
+it (or another body from ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
 the dynamic solve time, the effort, the knee's flexion at its strike and its peak stance
 extensor moment (``summary.json``'s gait block), and the violated terms; then how many converge and pass, and the median and the sum
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import statistics
 import tempfile
 import time
@@ -31,48 +30,44 @@ from predyn.task.config import read_task
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "examples" / "stair_climb.toml"
 
-# name → (key of the task file → new value) or a body (stature m, mass kg, sex)
+# name → (TABLE.KEY of the task file → new value, as `predyn solve --set` takes it) or a body
+# (stature m, mass kg, sex)
 Change = dict[str, str] | tuple[float, float, str]
 VARIANTS: dict[str, Change] = {
     "default": {},
-    "riser 0.120 m": {"step_height": "0.120"},
-    "riser 0.200 m": {"step_height": "0.200"},
-    "tread 0.220 m": {"step_length": "0.220"},
-    "tread 0.320 m": {"step_length": "0.320"},
-    "0.45 s per step": {"step_time": "0.45"},
-    "0.7 s per step": {"step_time": "0.7"},
-    "double support 0.2": {"double_support": "0.2"},
+    "riser 0.120 m": {"stairs.step_height": "0.120"},
+    "riser 0.200 m": {"stairs.step_height": "0.200"},
+    "tread 0.220 m": {"stairs.step_length": "0.220"},
+    "tread 0.320 m": {"stairs.step_length": "0.320"},
+    "0.45 s per step": {"motion.step_time": "0.45"},
+    "0.7 s per step": {"motion.step_time": "0.7"},
+    "double support 0.2": {"motion.double_support": "0.2"},
     "body 1.60 m 60 kg female": (1.60, 60.0, "female"),
     "body 1.90 m 95 kg male": (1.90, 95.0, "male"),
 }
 WIDER: dict[str, Change] = {
-    "riser 0.250 m": {"step_height": "0.250"},
-    "riser 0.080 m": {"step_height": "0.080"},
-    "tread 0.400 m": {"step_length": "0.400"},
-    "tread 0.180 m": {"step_length": "0.180"},
-    "1.0 s per step": {"step_time": "1.0"},
-    "0.4 s per step": {"step_time": "0.4"},
-    "double support 0.3": {"double_support": "0.3"},
+    "riser 0.250 m": {"stairs.step_height": "0.250"},
+    "riser 0.080 m": {"stairs.step_height": "0.080"},
+    "tread 0.400 m": {"stairs.step_length": "0.400"},
+    "tread 0.180 m": {"stairs.step_length": "0.180"},
+    "1.0 s per step": {"motion.step_time": "1.0"},
+    "0.4 s per step": {"motion.step_time": "0.4"},
+    "double support 0.3": {"motion.double_support": "0.3"},
     "body 1.75 m 110 kg male": (1.75, 110.0, "male"),
-    "41 nodes": {"nodes": "41"},
+    "41 nodes": {"discretization.nodes": "41"},
 }
 ALL = {**VARIANTS, **WIDER}
 
 
-def variant_config(name: str, folder: Path) -> Path:
-    """The default task file with the variant's change, written into ``folder``."""
-    text = DEFAULT.read_text()
+def variant_overrides(name: str, folder: Path) -> list[str]:
+    """The variant's change as ``--set`` items on the default task file (a body's model file
+    is written into ``folder``)."""
     change = ALL[name]
     if isinstance(change, tuple):
         model = folder / "model.toml"
         model.write_text(model_to_toml(build(*change)))
-        change = {"file": f'"{model}"'}
-    for key, value in change.items():
-        text, n = re.subn(rf"^{key} = \S+", f"{key} = {value}", text, count=1, flags=re.M)
-        assert n == 1, f"{key} is not in {DEFAULT}"
-    path = folder / "task.toml"
-    path.write_text(text)
-    return path
+        change = {"model.file": f'"{model}"'}
+    return [f"{key}={value}" for key, value in change.items()]
 
 
 def main() -> None:
@@ -91,7 +86,7 @@ def main() -> None:
     times, passed = [], 0
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
-            task = read_task(variant_config(name, Path(tmp)))
+            task = read_task(DEFAULT, variant_overrides(name, Path(tmp)))
             start = time.perf_counter()
             result = run_study(task)
             wall = time.perf_counter() - start

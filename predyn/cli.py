@@ -87,7 +87,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from predyn.study import run_study
     from predyn.task.config import read_task
 
-    task = read_task(args.config)
+    task = read_task(args.config, args.overrides)
     check_solver_options(task.solver, task.source)
     check_out_dir(Path(args.out))
     start = time.perf_counter()
@@ -140,6 +140,9 @@ def parser() -> argparse.ArgumentParser:
     solve.add_argument("config", help="task file (TOML), e.g. examples/stair_climb.toml")
     solve.add_argument("--out", required=True, help="run directory to write: a new one, or an earlier run's, which is replaced")
     solve.add_argument("--quiet", action="store_true", help="no progress messages and no final line")
+    solve.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", dest="overrides",
+                       help="change one value of the task file for this run (repeatable), e.g. "
+                            "--set stairs.step_height=0.2 --set terms.stair_avoidance.enabled=false")
     solve.set_defaults(func=cmd_solve)
 
     inv = sub.add_parser("inverse", help="joint torques of a recorded motion: DIR/torques.csv")

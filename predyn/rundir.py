@@ -71,6 +71,7 @@ def summary(result: StudyResult) -> dict:
         "double_support_time": tr.plan.t_ds,
         "loads": [],
         "config": task.raw,
+        "overrides": list(task.overrides),
         "model_file": task.model_file or "shipped default",
         "version": __version__,
     }

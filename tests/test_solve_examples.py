@@ -22,25 +22,22 @@ from predyn.model.io import load_model
 from predyn.tables import read_contacts, read_dof_table
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-REDUCED = {"control_points": 8, "nodes": 11, "double_support_nodes": 2, "start_iterations": 25, "max_iterations": 40,
-           "tolerance": 1e-4}
+# the shipped files themselves, made smaller on the command line
+REDUCED = ["discretization.control_points=8", "discretization.nodes=11", "discretization.double_support_nodes=2",
+           "solver.start_iterations=25", "solver.max_iterations=40", "solver.tolerance=1e-4"]
 
 
-def reduced(text: str) -> str:
-    for key, value in REDUCED.items():
-        text = re.sub(rf"^{key} = .*$", f"{key} = {value}", text, flags=re.M)
-    return text
+def set_args(items: list[str]) -> list[str]:
+    """``--set ITEM`` for each item."""
+    return [arg for item in items for arg in ("--set", item)]
 
 
 @pytest.fixture(scope="module", params=sorted(p.name for p in EXAMPLES.glob("*.toml")))
 def run(request, tmp_path_factory):
-    base = tmp_path_factory.mktemp(request.param.replace(".toml", ""))
-    config = base / request.param
-    config.write_text(reduced((EXAMPLES / request.param).read_text()))
-    out = base / "run"
+    out = tmp_path_factory.mktemp(request.param.replace(".toml", "")) / "run"
     err, said = io.StringIO(), io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(said):
-        code = main(["solve", str(config), "--out", str(out)])
+        code = main(["solve", str(EXAMPLES / request.param), "--out", str(out), *set_args(REDUCED)])
     return code, out, request.param, err.getvalue() + said.getvalue()
 
 
@@ -56,6 +53,7 @@ def test_run_directory_is_complete_and_honest(run):
     assert code == (0 if success else 1)
     assert ("FAILED" in files) == (not success)
     assert summary["n_dof"] == 55 and summary["iterations"] >= 1
+    assert summary["overrides"] == REDUCED and summary["config"]["discretization"]["nodes"] == 11
     rounds = summary["rounds"]  # the solve and each refinement round, with its own numbers, add up
     kept = summary["motion_round"]  # the round whose motion the files hold
     assert rounds and kept in (len(rounds) - 1, len(rounds) - 2)
@@ -153,12 +151,10 @@ def test_progress_says_each_phase_and_the_outcome(run):
 def test_sqpmethod_solves_the_stair_problem_and_reports_its_own_status(tmp_path):
     """CasADi's SQP method gets the same NLP and derivatives as IPOPT (they used to be
     refused as unknown options) and says itself that 3 iterations did not converge."""
-    text = reduced((EXAMPLES / "stair_climb.toml").read_text()).replace('name = "ipopt"', 'name = "sqpmethod"')
-    text = re.sub(r"^max_iterations = .*$", "max_iterations = 3", text, flags=re.M)
-    config, out = tmp_path / "sqp.toml", tmp_path / "run"
-    config.write_text(text.replace('hessian = "exact"', 'hessian = "limited-memory"'))
+    out = tmp_path / "run"
+    sqp = [*REDUCED, "solver.name=sqpmethod", "solver.max_iterations=3", "solver.hessian=limited-memory"]
     with contextlib.redirect_stderr(io.StringIO()):
-        code = main(["solve", str(config), "--out", str(out), "--quiet"])
+        code = main(["solve", str(EXAMPLES / "stair_climb.toml"), "--out", str(out), "--quiet", *set_args(sqp)])
     summary = json.loads((out / "summary.json").read_text())
     assert code == 1 and (out / "FAILED").exists()
     assert summary["solver"] == "sqpmethod" and summary["status"] == "failed"

@@ -84,3 +84,33 @@ def test_out_dir_that_is_not_a_run_is_refused(tmp_path, capsys):
     code = main(["solve", str(EXAMPLES / "stair_climb.toml"), "--out", str(out), "--quiet"])
     assert code == 2 and "not a predyn run directory" in capsys.readouterr().err
     assert (out / "thesis.tex").read_text() == "keep me"
+
+
+def test_set_changes_only_the_values_it_names():
+    """``--set`` is the file with those values changed: the same task as the file edited."""
+    seed = read_task(EXAMPLES / "stair_climb.toml")
+    changed = read_task(EXAMPLES / "stair_climb.toml", [
+        "stairs.step_height=0.2", "terms.stair_avoidance.enabled=false", "solver.name=sqpmethod",
+        "solver.options.max_iter=7", "terms.zmp.margin=0.01"])
+    assert changed.stairs.step_height == 0.2 and changed.stairs.step_length == seed.stairs.step_length
+    assert "stair_avoidance" not in changed.terms and changed.terms["zmp"]["margin"] == 0.01
+    assert changed.solver.name == "sqpmethod" and changed.solver.options == {"max_iter": 7}
+    assert (changed.motion, changed.discretization, changed.objective) == (seed.motion, seed.discretization, seed.objective)
+    assert changed.raw["stairs"]["step_height"] == 0.2 and seed.raw["stairs"]["step_height"] == 0.165  # a copy
+    assert changed.overrides[0] == "stairs.step_height=0.2" and seed.overrides == ()
+    no_avoidance = read_task(EXAMPLES / "no_stair_avoidance.toml")
+    assert read_task(EXAMPLES / "stair_climb.toml", ["terms.stair_avoidance.enabled=false"]).terms == no_avoidance.terms
+
+
+@pytest.mark.parametrize("item,key,words", [
+    ("stairs.step_height=0.35", "stairs.step_height", "outside the allowed range [0.05, 0.3]"),
+    ("stairs.colour=red", "stairs.colour", "unknown key 'colour'"),
+    ("stairs.step_height.x=1", "--set stairs.step_height.x=1", "stairs.step_height is a value, not a table"),
+    ("step_height", "--set step_height", "expected TABLE.KEY=VALUE"),
+])
+def test_a_bad_set_is_refused_naming_it(tmp_path, capsys, item, key, words):
+    out = tmp_path / "run"
+    code = main(["solve", str(EXAMPLES / "stair_climb.toml"), "--out", str(out), "--quiet", "--set", item])
+    err = capsys.readouterr().err
+    assert code == 2 and f"(with --set {item})" in err and key in err and words in err
+    assert "Traceback" not in err and not out.exists()

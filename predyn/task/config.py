@@ -7,11 +7,13 @@ what is allowed. Units: m, s, kg, N; shares are fractions of the step time.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from predyn.errors import InputError
+from predyn.task.overrides import with_overrides
 from predyn.tomlcheck import Table, load_toml
 
 SOLVERS = ("ipopt", "sqpmethod", "snopt")
@@ -96,8 +98,9 @@ class StairTask:
     discretization: Discretization
     terms: dict[str, dict[str, Any]]  # enabled terms only, with their parameters
     all_terms: dict[str, dict[str, Any]]  # every term's parameters, enabled or not
-    raw: dict[str, Any] = field(repr=False)
+    raw: dict[str, Any] = field(repr=False)  # the file's tables, with the overrides set
     objective: Objective = Objective()
+    overrides: tuple[str, ...] = ()  # the command line's --set TABLE.KEY=VALUE, in order
 
     def term(self, name: str) -> dict[str, Any] | None:
         """Parameters of an enabled term, or None when it is switched off."""
@@ -123,12 +126,13 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
     return out, every
 
 
-def read_task(path: str | Path) -> StairTask:
-    """Load and check a task file; raises InputError on the first problem. A value a file
+def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
+    """Load and check a task file, with ``overrides`` (``TABLE.KEY=VALUE``, the command
+    line's ``--set``) applied first; raises InputError on the first problem. A value a file
     leaves out takes the shipped seed example's (``examples/stair_climb.toml``), the
     settings every measured variant converged with (README, "What if?")."""
-    source = str(path)
-    data = load_toml(Path(path))
+    source = str(path) + (f" (with --set {' '.join(overrides)})" if overrides else "")
+    data = with_overrides(load_toml(Path(path)), overrides, source)
     root = Table(data, source, "")
     model = root.table("model", {})
     model_file = model.string("file", "") or None
@@ -193,4 +197,5 @@ def read_task(path: str | Path) -> StairTask:
     if loads:
         raise InputError(source, "loads", "carried loads are not supported by this version; remove the key")
     root.done()
-    return StairTask(source, model_file, stairs, motion, solver, disc, terms, all_terms, data, objective)
+    return StairTask(source, model_file, stairs, motion, solver, disc, terms, all_terms, data, objective,
+                     tuple(overrides))
