@@ -53,6 +53,10 @@ BAD = [
     ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",
      "terms.strike_knee_flexion.min_deg", "beyond the knee's range"),
     ("[model]", 'loads = [{ link = "spine4_rotation", mass = 20.0 }]\n\n[model]', "loads", "not supported"),
+    ("[terms.zmp]", "[terms.torque_limits]\nnode_stride = 0\n\n[terms.zmp]", "terms.torque_limits.node_stride",
+     "must be at least 1, got 0"),
+    ("[terms.zmp]", "[terms.torque_limits]\nnode_stride = 1.5\n\n[terms.zmp]", "terms.torque_limits.node_stride",
+     "expected an integer"),
     ('file = ""', 'file = "nobody.toml"', "model.file", "no such file"),
     # IPOPT is asked at once, before the first guess: the option and what IPOPT allows are named
     ("tolerance = 1e-4", 'tolerance = 1e-4\noptions = { mu_strategy = "fancy" }', "solver.options.mu_strategy",

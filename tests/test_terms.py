@@ -243,3 +243,23 @@ def test_stair_penetration_finds_the_deepest_sole_point(tr, guess):
     (k, name), deepest = max(depth.items(), key=lambda kv: kv[1])
     assert deepest > before + 0.01
     assert found == {"depth": pytest.approx(deepest, abs=1e-12), "time": times[k], "point": name}
+
+
+def test_torque_limit_rows_with_a_node_stride_sit_on_those_grid_nodes_the_contact_nodes_and_the_refined_ones():
+    small = Discretization(control_points=6, nodes=11, check_factor=4, double_support_nodes=2, refine=0)
+    task = read_task(EXAMPLE, ["terms.torque_limits.node_stride=2"])
+    task = dataclasses.replace(task, discretization=small)
+    tr = Transcription(load_model(), task, dynamic=True)
+    grid = list(tr.grid_times)
+    expected = {k for k, t in enumerate(tr.times) if grid.index(t) % 2 == 0} | tr.contact_nodes
+    assert tr.torque_nodes == expected and len(expected) < len(tr.times)  # some nodes go without
+
+    def torque_row_times(t: Transcription) -> set[float]:
+        return {row.time for row in t.nlp()[3] if row.term == "torque_limits"}
+
+    assert torque_row_times(tr) == {float(tr.times[k]) for k in expected}
+    refined = tr.refined((0.123,))
+    assert 0.123 in torque_row_times(refined)  # a node refinement adds carries the rows
+    assert torque_row_times(tr) <= torque_row_times(refined)  # and the others stay where they were
+    every = dataclasses.replace(read_task(EXAMPLE), discretization=small)  # the default: every node
+    assert Transcription(load_model(), every, dynamic=True).torque_nodes == set(range(len(tr.times)))

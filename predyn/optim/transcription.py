@@ -89,11 +89,16 @@ class Transcription:
 
     @cached_property
     def times(self) -> np.ndarray:
-        """Node times: uniform over the step, every knot of the B-splines (the lift-off is
-        one; the jerk of the profiles jumps there, so the dynamics turn sharpest there), and
-        ``double_support_nodes`` more spread evenly inside double support, where the load
-        passes from one foot to the other within a few tens of milliseconds, and the
-        ``added_times`` of refinement."""
+        """Node times: :attr:`grid_times` and the ``added_times`` of refinement."""
+        times = np.sort(np.concatenate([self.grid_times, self.added_times]))
+        return times[np.concatenate([[True], np.diff(times) > 1e-9])]
+
+    @cached_property
+    def grid_times(self) -> np.ndarray:
+        """The nodes before refinement: uniform over the step, every knot of the B-splines (the
+        lift-off is one; the jerk of the profiles jumps there, so the dynamics turn sharpest
+        there), and ``double_support_nodes`` more spread evenly inside double support, where
+        the load passes from one foot to the other within a few tens of milliseconds."""
         disc = self.task.discretization
         uniform = np.linspace(0.0, self.plan.step_time, disc.nodes)
         for knot in breakpoints(self.n_ctrl, self.plan.step_time, self.plan.t_ds):
@@ -103,7 +108,7 @@ class Transcription:
             else:
                 uniform = np.append(uniform, knot)
         extra = np.linspace(0.0, self.plan.t_ds, disc.double_support_nodes + 2)
-        times = np.sort(np.concatenate([uniform, extra, self.added_times]))
+        times = np.sort(np.concatenate([uniform, extra]))
         return times[np.concatenate([[True], np.diff(times) > 1e-9])]
 
     def kind_at(self, t: float, first: bool = False) -> str:
@@ -199,6 +204,17 @@ class Transcription:
         lift_off = int(np.argmin(np.abs(self.times - self.plan.t_ds)))
         return near | {lift_off, len(self.times) - 1}
 
+    @cached_property
+    def torque_nodes(self) -> set[int]:
+        """Nodes whose torque-limit rows enter the NLP: every ``torque_limits.node_stride``-th
+        node of :attr:`grid_times` (from t = 0), every contact node and every node refinement
+        added. The dense check holds the limits everywhere, and a violation between these
+        nodes becomes a node of the next round."""
+        kept = np.concatenate([self.grid_times[::int(self.task.all_terms["torque_limits"]["node_stride"])],
+                               self.added_times])
+        near = {k for k, t in enumerate(self.times) if np.min(np.abs(kept - t)) < 1e-9}
+        return near | self.contact_nodes
+
     def nodes_of(self, kind: str) -> list[int]:
         return [k for k, kk in enumerate(self.kinds) if kk == kind]
 
@@ -227,7 +243,8 @@ class Transcription:
         idx = self.nodes_of(kind)
         rows = self.builders[kind].rows
         picks = [(col * len(rows) + r, k, rows[r]) for col, k in enumerate(idx) for r in range(len(rows))
-                 if rows[r].nlp and not (rows[r].between_only and k in self.contact_nodes)]
+                 if rows[r].nlp and not (rows[r].between_only and k in self.contact_nodes)
+                 and (rows[r].term != "torque_limits" or k in self.torque_nodes)]
         times = self.times[idx]
         block = NodeBlock(self.node_derivatives[kind], np.array([self.basis(times, d) for d in range(3)]),
                           self._node_params[:, idx], self.quadrature[idx], [i for i, _, _ in picks], len(rows))

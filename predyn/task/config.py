@@ -24,7 +24,9 @@ TREAD = (0.15, 0.50)
 # term name → its parameters and their defaults (units in the README's term table)
 TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "joint_limits": {},
-    "torque_limits": {"margin": 0.03},  # share of each limit kept free on the nodes
+    # share of each limit kept free on the nodes; rows at every node_stride-th node (1: all;
+    # 2 was faster on the default but failed the 0.200 m riser: docs/experiments.md)
+    "torque_limits": {"margin": 0.03, "node_stride": 1},
     # m inside the region on the nodes; share of body weight; share kept above it on the nodes
     "zmp": {"margin": 0.02, "min_normal_force": 0.05, "normal_force_margin": 0.0},
     "soft_impact": {},
@@ -118,7 +120,8 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
     for name, defaults in TERM_DEFAULTS.items():
         t = table.table(name, {})
         enabled = t.boolean("enabled", name not in OFF_BY_DEFAULT)
-        params = {k: t.number(k, v, low=0.0) for k, v in defaults.items()}
+        params = {k: t.integer(k, v, low=1) if isinstance(v, int) else t.number(k, v, low=0.0)
+                  for k, v in defaults.items()}
         t.done()
         every[name] = params
         if enabled:
