@@ -1,6 +1,6 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
-Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list]`` (default: the first
+Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list] [--set TABLE.KEY=VALUE]`` (default: the first
 ten variants, ≈ 25–45 min on 2 cores; ``--wide`` adds the nine further from the seed's stair,
 ≈ 1 h for the 19 of the README's table). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed as ``predyn solve --set`` changes
@@ -21,6 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from predyn.errors import InputError
 from predyn.model.human import build
 from predyn.model.io import model_to_toml
 from predyn.rundir import write_run
@@ -75,6 +76,9 @@ def main() -> None:
     ap.add_argument("names", nargs="*", help="variants to run (default: the first ten; see --list)")
     ap.add_argument("--wide", action="store_true", help="add the nine variants further from the seed's stair")
     ap.add_argument("--list", action="store_true", help="print the variants' names and stop")
+    ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", dest="common",
+                    help="a change for every variant, as predyn solve --set takes it (repeatable), "
+                         "e.g. --set terms.torque_limits.node_stride=2")
     args = ap.parse_args()
     names = args.names or list(VARIANTS) + (list(WIDER) if args.wide else [])
     if args.list:
@@ -83,10 +87,14 @@ def main() -> None:
     unknown = [n for n in names if n not in ALL]
     if unknown:
         ap.error(f"unknown variant {unknown[0]!r}; the variants are: {', '.join(ALL)}")
+    try:  # a bad --set is refused before any solve
+        read_task(DEFAULT, args.common)
+    except InputError as exc:
+        ap.error(str(exc))
     times, passed = [], 0
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
-            task = read_task(DEFAULT, variant_overrides(name, Path(tmp)))
+            task = read_task(DEFAULT, variant_overrides(name, Path(tmp)) + args.common)
             start = time.perf_counter()
             result = run_study(task)
             wall = time.perf_counter() - start
