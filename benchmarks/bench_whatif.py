@@ -24,6 +24,7 @@ from pathlib import Path
 from predyn.errors import InputError
 from predyn.model.human import build
 from predyn.model.io import model_to_toml
+from predyn.optim.option_check import check_solver_options
 from predyn.rundir import write_run
 from predyn.study import run_study
 from predyn.task.config import read_task
@@ -88,7 +89,8 @@ def main() -> None:
     if unknown:
         ap.error(f"unknown variant {unknown[0]!r}; the variants are: {', '.join(ALL)}")
     try:  # a bad --set is refused before any solve
-        read_task(DEFAULT, args.common)
+        common = read_task(DEFAULT, args.common)
+        check_solver_options(common.solver, common.source)
     except InputError as exc:
         ap.error(str(exc))
     times, passed = [], 0

@@ -82,13 +82,11 @@ def cmd_inverse(args: argparse.Namespace) -> int:
 def cmd_solve(args: argparse.Namespace) -> int:
     """Exit code 0: converged and every term passes the dense check; 1: the run directory
     is written all the same, with a FAILED file."""
-    from predyn.optim.option_check import check_solver_options
     from predyn.rundir import check_out_dir, write_run
     from predyn.study import run_study
     from predyn.task.config import read_task
 
     task = read_task(args.config, args.overrides)
-    check_solver_options(task.solver, task.source)
     check_out_dir(Path(args.out))
     start = time.perf_counter()
     result = run_study(task, quiet=args.quiet)

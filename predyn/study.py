@@ -17,6 +17,7 @@ from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
 from predyn.optim.guess import penalty_problem, rough_posture
+from predyn.optim.option_check import check_solver_options
 from predyn.optim.plan import StepPlan
 from predyn.optim.solvers import CONVERGED, Problem, SolverReport, live_line, resolve, solve, solve_casadi
 from predyn.optim.transcription import Transcription
@@ -107,6 +108,7 @@ def _messages(quiet: bool) -> Callable[[str], None]:
 
 
 def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
+    check_solver_options(task.solver, task.source)  # a refused option: InputError before any work
     model = load_model(task.model_file)
     say = _messages(quiet)
     say("first guess: the kinematic problem …")
