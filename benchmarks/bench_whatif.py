@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "examples" / "stair_climb.toml"
 
 # name → (TABLE.KEY of the task file → new value, as `predyn solve --set` takes it) or a body
-# (stature m, mass kg, sex)
+# (stature m, mass kg, sex); the first FIRST run by default, the rest are further from the seed's stair
 Change = dict[str, str] | tuple[float, float, str]
 VARIANTS: dict[str, Change] = {
     "default": {},
@@ -46,8 +46,6 @@ VARIANTS: dict[str, Change] = {
     "double support 0.2": {"motion.double_support": "0.2"},
     "body 1.60 m 60 kg female": (1.60, 60.0, "female"),
     "body 1.90 m 95 kg male": (1.90, 95.0, "male"),
-}
-WIDER: dict[str, Change] = {
     "riser 0.250 m": {"stairs.step_height": "0.250"},
     "riser 0.080 m": {"stairs.step_height": "0.080"},
     "tread 0.400 m": {"stairs.step_length": "0.400"},
@@ -58,13 +56,13 @@ WIDER: dict[str, Change] = {
     "body 1.75 m 110 kg male": (1.75, 110.0, "male"),
     "41 nodes": {"discretization.nodes": "41"},
 }
-ALL = {**VARIANTS, **WIDER}
+FIRST = 10
 
 
 def variant_overrides(name: str, folder: Path) -> list[str]:
     """The variant's change as ``--set`` items on the default task file (a body's model file
     is written into ``folder``)."""
-    change = ALL[name]
+    change = VARIANTS[name]
     if isinstance(change, tuple):
         model = folder / "model.toml"
         model.write_text(model_to_toml(build(*change)))
@@ -81,13 +79,13 @@ def main() -> None:
                     help="a change for every variant, as predyn solve --set takes it (repeatable), "
                          "e.g. --set terms.torque_limits.node_stride=2")
     args = ap.parse_args()
-    names = args.names or list(VARIANTS) + (list(WIDER) if args.wide else [])
+    names = args.names or list(VARIANTS)[:None if args.wide else FIRST]
     if args.list:
-        print("\n".join(ALL))
+        print("\n".join(VARIANTS))
         return
-    unknown = [n for n in names if n not in ALL]
+    unknown = [n for n in names if n not in VARIANTS]
     if unknown:
-        ap.error(f"unknown variant {unknown[0]!r}; the variants are: {', '.join(ALL)}")
+        ap.error(f"unknown variant {unknown[0]!r}; the variants are: {', '.join(VARIANTS)}")
     try:  # a bad --set is refused before any solve
         common = read_task(DEFAULT, args.common)
         check_solver_options(common.solver, common.source)
