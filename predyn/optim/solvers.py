@@ -116,7 +116,7 @@ class _IterationCallback(ca.Callback):
         return [0]
 
 
-def casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
+def casadi_options(options: SolverOptions) -> dict:
     """nlpsol's options for IPOPT or sqpmethod: predyn's own settings, the task's
     ``solver.options`` over them."""
     if options.name == "ipopt":
@@ -126,7 +126,7 @@ def casadi_options(options: SolverOptions, quiet_solver: bool = True) -> dict:
             "ipopt.constr_viol_tol": 1e-7,
             "ipopt.hessian_approximation": "limited-memory" if options.hessian != "exact" else "exact",
             "ipopt.max_wall_time": options.max_time_s,
-            "ipopt.print_level": 0 if quiet_solver else 5,
+            "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             # the rows come scaled (each divided by its own scale): MUMPS's own scaling cost
             # 30 % of the KKT solve time at full size for nothing (README, Speed)
