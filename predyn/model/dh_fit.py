@@ -64,8 +64,7 @@ def _next_frame(prev: np.ndarray, nxt: AxisLine) -> np.ndarray:
     p1 = np.asarray(nxt.point, dtype=float)
     cross = np.cross(z0, z1)
     if np.linalg.norm(cross) < 1e-9:  # parallel axes
-        offset = (o0 - p1) - (o0 - p1).dot(z1) * z1
-        foot = p1 + offset  # foot of the perpendicular from o0 on axis 1
+        foot = p1 + (o0 - p1).dot(z1) * z1  # foot of the perpendicular from o0 on axis 1
         normal = foot - o0
         x1 = _unit(normal) if np.linalg.norm(normal) > _TOL else x0
         return frame(foot, x1, z1)
