@@ -80,6 +80,18 @@ def test_bad_model_file_gives_one_clear_message_and_exit_2(tmp_path, capsys, old
     assert not out.exists()
 
 
+def test_an_ankle_on_the_knee_axis_is_refused_as_in_model_files_of_0_1_0(tmp_path, capsys):
+    text = default_model_path().read_text()
+    knee = text.index('name = "knee_flexion_r"')
+    shank = text.index("a = 0.43", knee)  # the shank's length: without it the ankle turns about the knee
+    bad = tmp_path / "old.toml"
+    bad.write_text(text[:shank] + "a = 0.0" + text[text.index("\n", shank):])
+    code, _, err = run(["model", "check", bad], capsys)
+    assert code == 2
+    assert "'ankle_dorsiflexion_r': turns about the axis of 'knee_flexion_r', at the knee" in err
+    assert "predyn model new" in err and "Traceback" not in err
+
+
 def test_inertia_that_is_not_positive_definite_is_named(tmp_path, capsys):
     text = default_model_path().read_text()
     text = re.sub(r"inertia = \[[^\]]*\]", "inertia = [1.0, 1.0, 1.0, 2.0, 0.0, 0.0]", text, count=1)

@@ -14,6 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from predyn.dynamics.kinematics import joint_frame, link_poses
 from predyn.errors import InputError
 from predyn.model.schema import BRANCHES, Dof, FootPoint, Model, Segment, Sphere
 from predyn.tomlcheck import Table, load_toml
@@ -116,6 +117,22 @@ def _entries(root: Table, key: str, build: Callable[[Table], Any]) -> list:
     return out
 
 
+def _refuse_ankles_on_the_knee_axis(model: Model, source: str) -> None:
+    """Model files of predyn 0.1.0 turned each ankle's dorsiflexion about the knee's own
+    axis (the DH fit's fault with parallel axes): refuse them, with what to do."""
+    poses = link_poses(model, np.zeros(model.n_dof))
+    for side in ("r", "l"):
+        names = (f"knee_flexion_{side}", f"ankle_dorsiflexion_{side}")
+        if not all(n in model.dof_names for n in names):
+            continue
+        knee, ankle = (np.asarray(joint_frame(model, poses, model.index(n)), dtype=float) for n in names)
+        gap = ankle[:3, 3] - knee[:3, 3]
+        if np.linalg.norm(np.cross(ankle[:3, 2], knee[:3, 2])) < 1e-9 and np.linalg.norm(np.cross(gap, knee[:3, 2])) < 1e-9:
+            raise InputError(source, f"[[dof]] {names[1]!r}",
+                             f"turns about the axis of {names[0]!r}, at the knee; model files of predyn 0.1.0 "
+                             "had this fault: write the file again with `predyn model new`")
+
+
 def read_model(path: str | Path) -> Model:
     """Load and check a model file; raises InputError on the first problem."""
     source = str(path)
@@ -141,7 +158,9 @@ def read_model(path: str | Path) -> Model:
     root.done()
     if not segments:
         raise InputError(source, "[[segment]]", "the model has no segment with mass")
-    return Model(name, tuple(dofs), tuple(segments), tuple(feet), tuple(spheres), gravity, info)
+    model = Model(name, tuple(dofs), tuple(segments), tuple(feet), tuple(spheres), gravity, info)
+    _refuse_ankles_on_the_knee_axis(model, source)
+    return model
 
 
 def default_model_path() -> Path:
