@@ -1,8 +1,8 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
 Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list] [--set TABLE.KEY=VALUE]`` (default: the first
-ten variants, ≈ 25–45 min on 2 cores; ``--wide`` adds the nine further from the seed's stair,
-≈ 1 h for the 19 of the README's table). Each variant is the shipped
+ten variants, ≈ 1 h on 2 cores with 0.2.0's body, two of them stopped by the 900 s limit;
+``--wide`` adds the nine further from the seed's stair). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed as ``predyn solve --set`` changes
 it (or another body from ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
