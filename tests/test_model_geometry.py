@@ -38,13 +38,17 @@ def test_every_joint_axis_lies_on_its_anatomical_axis_at_q_zero(stature, mass, s
 def test_ankle_dorsiflexion_turns_the_foot_about_the_ankle_not_the_knee():
     model = build()
     q = standing_q(model)
-    ankle = model.index("ankle_dorsiflexion_l")
-    before = np.asarray(link_poses(model, q)[ankle], dtype=float)
+    ankle, ball = model.index("ankle_dorsiflexion_l"), model.index("ankle_inversion_l")  # their frames: ankle, ball
+
+    def where(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        poses = link_poses(model, q)
+        return np.asarray(poses[ankle], dtype=float)[:3, 3], np.asarray(poses[ball], dtype=float)[:3, 3]
+
+    ankle_before, ball_before = where(q)
     q[ankle] += 0.5
-    after = np.asarray(link_poses(model, q)[ankle], dtype=float)
-    ball = model.index("ankle_inversion_l")
-    assert np.allclose(before[:3, 3], after[:3, 3], atol=1e-12)  # the ankle joint stays put
-    assert np.asarray(link_poses(model, q)[ball])[2, 3] > before[2, 3] - 0.07  # and the toes come up
+    ankle_after, ball_after = where(q)
+    assert np.allclose(ankle_before, ankle_after, atol=1e-12)  # the ankle joint stays put
+    assert ball_after[2] > ball_before[2] + 0.05  # and dorsiflexion lifts the toes
 
 
 def test_parallel_axes_get_their_offset_in_the_row_between_them():
