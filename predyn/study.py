@@ -83,11 +83,21 @@ def _dynamic_problem(model: Model, task: StairTask) -> tuple[Transcription, Prob
     return tr, _problem(tr, np.zeros(tr.n_x))
 
 
+# the kinematic first guess's grid has this many times the intervals of the task's: on the task's
+# own grid the 0.120 m riser's penalty stage let the lifting toe pass through edge 1's cylinder
+# between two nodes (52 mm deep), and the kinematic solve then swung that foot up to 1.6 m, a
+# start from which the dynamic solve never converged (docs/experiments.md, "The first guess's grid")
+FIRST_GUESS_REFINEMENT = 2
+
+
 def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
-    """IPOPT with an exact Hessian on the cheap kinematic problem (see :mod:`predyn.optim.guess`)."""
+    """IPOPT with an exact Hessian on the cheap kinematic problem (see :mod:`predyn.optim.guess`),
+    its uniform grid :data:`FIRST_GUESS_REFINEMENT` times as fine as the task's."""
     plan = StepPlan(model, task)
     rough = Transcription.decision_vector(rough_posture(plan, task.discretization.control_points))
-    tr = Transcription(model, task, dynamic=False, reference=rough)
+    disc = task.discretization
+    finer = replace(task, discretization=replace(disc, nodes=FIRST_GUESS_REFINEMENT * (disc.nodes - 1) + 1))
+    tr = Transcription(model, finer, dynamic=False, reference=rough)
     options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, start_iterations=0)
     problem = _problem(tr, rough)
     pulled = solve_casadi(penalty_problem(problem), options)
