@@ -67,6 +67,27 @@ def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_ze
     assert carried_multipliers(tr, finer, None) is None
 
 
+def test_a_refinement_node_holds_each_term_at_its_own_bound_without_the_nodes_margin():
+    task = _small_task(refine=0)
+    finer = Transcription(load_model(), task, dynamic=True).refined((0.123,))
+    _, lbg, ubg, info = finer.nlp()
+    margin = task.terms["torque_limits"]["margin"]
+
+    def bounds(term: str, label: str, added: bool) -> tuple[float, float]:
+        i = next(i for i, r in enumerate(info) if r.term == term and r.label == label
+                 and (abs(r.time - 0.123) < 1e-12) == added)
+        return lbg[i], ubg[i]
+
+    for label in ("knee_flexion_l", "hip_rotation_r"):  # torque rows (in units of the larger limit): the limits themselves
+        at_grid, at_added = bounds("torque_limits", label, False), bounds("torque_limits", label, True)
+        assert np.allclose(at_added, (at_grid[0] - margin, at_grid[1] + margin)) and at_added[0] < 0.0 < at_added[1]
+    clearance = task.terms["stair_avoidance"]["margin"]
+    label = next(r.label for r in info if r.term == "stair_avoidance" and abs(r.time - 0.123) < 1e-12)
+    assert bounds("stair_avoidance", label, False)[0] == clearance and bounds("stair_avoidance", label, True)[0] == 0.0
+    grid = Transcription(load_model(), task, dynamic=True)
+    assert not grid.refinement_nodes and finer.refinement_nodes == {int(np.argmin(np.abs(finer.times - 0.123)))}
+
+
 def test_no_round_after_a_failed_solve():
     task = _small_task(refine=2)
     tr = Transcription(load_model(), task, dynamic=True)

@@ -35,6 +35,8 @@ class Row:
     unit: str
     nlp: bool  # False: reported by the check, left out of the NLP (implied by other rows)
     between_only: bool = False  # in the NLP only at nodes where the feet are not held (see contact_nodes)
+    bare_lower: float = -np.inf  # nlp bounds without the term's margin (scaled units): refinement's nodes
+    bare_upper: float = np.inf
 
 
 @dataclass
@@ -154,7 +156,8 @@ class NodeBuilder:
         if lo > hi:  # an equality, or a margin wider than the gap: keep the middle
             lo = hi = 0.5 * (lower + upper)
         self.rows.append(Row(term, label, lo / scale, hi / scale, lower, upper, unit, nlp and term in self.enabled,
-                             between_only))
+                             between_only, (lower if np.isfinite(lower) else -INF) / scale,
+                             (upper if np.isfinite(upper) else INF) / scale))
         self.nlp_exprs.append(expr / scale)
         self.check_exprs.append(expr if check is None else check)
 

@@ -215,6 +215,16 @@ class Transcription:
         near = {k for k, t in enumerate(self.times) if np.min(np.abs(kept - t)) < 1e-9}
         return near | self.contact_nodes
 
+    @cached_property
+    def refinement_nodes(self) -> set[int]:
+        """Nodes refinement added. Their rows hold each term at its own bound, without the
+        margin the other nodes keep (the margins guard the motion between nodes; an added node
+        sits where the dense check found the worst value): with the margin there, the 0.220 m
+        tread's round started 3 % of a torque limit short instead of 0.09 % and wandered for
+        600 iterations (docs/experiments.md, "Refinement's nodes without the margins"). The
+        ZMP's margin is part of its row's expression and stays."""
+        return {k for k, t in enumerate(self.times) if np.min(np.abs(np.asarray(self.added_times) - t), initial=1.0) < 1e-9}
+
     def nodes_of(self, kind: str) -> list[int]:
         return [k for k, kk in enumerate(self.kinds) if kk == kind]
 
@@ -265,8 +275,9 @@ class Transcription:
             for k, row in rows:
                 loose = row.term == "stance_contact" and k not in self.contact_nodes
                 band = self.task.all_terms["stance_contact"]["tolerance"] if loose else 0.0
-                lbg.append(row.lower - band)
-                ubg.append(row.upper + band)
+                lower, upper = (row.bare_lower, row.bare_upper) if k in self.refinement_nodes else (row.lower, row.upper)
+                lbg.append(lower - band)
+                ubg.append(upper + band)
                 info.append(RowInfo(row.term, row.label, float(self.times[k])))
         f_rest, g_rest = ca.MX(0), []
         if self.dynamic and self.task.objective.smoothness > 0:
