@@ -8,10 +8,12 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from predyn.model.io import load_model
 from predyn.optim.check import dense_check
 from predyn.optim.guess import rough_posture
+from predyn.optim.node import REFINED_MARGIN_SHARE
 from predyn.optim.solvers import SolverReport
 from predyn.optim.transcription import Transcription
 from predyn.study import carried_multipliers, refine
@@ -67,23 +69,26 @@ def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_ze
     assert carried_multipliers(tr, finer, None) is None
 
 
-def test_a_refinement_node_holds_each_term_at_its_own_bound_without_the_nodes_margin():
+def test_a_refinement_node_keeps_a_quarter_of_each_terms_margin():
     task = _small_task(refine=0)
     finer = Transcription(load_model(), task, dynamic=True).refined((0.123,))
     _, lbg, ubg, info = finer.nlp()
-    margin = task.terms["torque_limits"]["margin"]
+    margin, share = task.terms["torque_limits"]["margin"], REFINED_MARGIN_SHARE
+    assert share == 0.25
 
     def bounds(term: str, label: str, added: bool) -> tuple[float, float]:
         i = next(i for i, r in enumerate(info) if r.term == term and r.label == label
                  and (abs(r.time - 0.123) < 1e-12) == added)
         return lbg[i], ubg[i]
 
-    for label in ("knee_flexion_l", "hip_rotation_r"):  # torque rows (in units of the larger limit): the limits themselves
+    for label in ("knee_flexion_l", "hip_rotation_r"):  # torque rows, in units of the larger limit
         at_grid, at_added = bounds("torque_limits", label, False), bounds("torque_limits", label, True)
-        assert np.allclose(at_added, (at_grid[0] - margin, at_grid[1] + margin)) and at_added[0] < 0.0 < at_added[1]
+        freed = (1 - share) * margin
+        assert np.allclose(at_added, (at_grid[0] - freed, at_grid[1] + freed)) and at_added[0] < 0.0 < at_added[1]
     clearance = task.terms["stair_avoidance"]["margin"]
     label = next(r.label for r in info if r.term == "stair_avoidance" and abs(r.time - 0.123) < 1e-12)
-    assert bounds("stair_avoidance", label, False)[0] == clearance and bounds("stair_avoidance", label, True)[0] == 0.0
+    assert bounds("stair_avoidance", label, False)[0] == clearance
+    assert bounds("stair_avoidance", label, True)[0] == pytest.approx(share * clearance)
     grid = Transcription(load_model(), task, dynamic=True)
     assert not grid.refinement_nodes and finer.refinement_nodes == {int(np.argmin(np.abs(finer.times - 0.123)))}
 

@@ -20,6 +20,12 @@ from predyn.dynamics.lagrange import ExternalLoad, inverse_dynamics
 from predyn.model.schema import Model
 
 INF = float("inf")
+# share of a term's node margin that the nodes refinement adds keep: the nodes beside one lie
+# half as far, and the excursion between nodes grows with the square of their spacing. The full
+# margin there made the 0.220 m tread's round wander for 600 iterations; none let the 0.4 s
+# step's rounds find new violations beside each added node until the sixth round
+# (docs/experiments.md, "Refinement's nodes without the margins")
+REFINED_MARGIN_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -35,8 +41,8 @@ class Row:
     unit: str
     nlp: bool  # False: reported by the check, left out of the NLP (implied by other rows)
     between_only: bool = False  # in the NLP only at nodes where the feet are not held (see contact_nodes)
-    bare_lower: float = -np.inf  # nlp bounds without the term's margin (scaled units): refinement's nodes
-    bare_upper: float = np.inf
+    refined_lower: float = -np.inf  # nlp bounds with REFINED_MARGIN_SHARE of the margin: refinement's nodes
+    refined_upper: float = np.inf
 
 
 @dataclass
@@ -155,9 +161,13 @@ class NodeBuilder:
         hi = upper - margin if np.isfinite(upper) else INF
         if lo > hi:  # an equality, or a margin wider than the gap: keep the middle
             lo = hi = 0.5 * (lower + upper)
+        kept = REFINED_MARGIN_SHARE * margin
+        refined_lo = lower + kept if np.isfinite(lower) else -INF
+        refined_hi = upper - kept if np.isfinite(upper) else INF
+        if refined_lo > refined_hi:
+            refined_lo, refined_hi = lo, hi
         self.rows.append(Row(term, label, lo / scale, hi / scale, lower, upper, unit, nlp and term in self.enabled,
-                             between_only, (lower if np.isfinite(lower) else -INF) / scale,
-                             (upper if np.isfinite(upper) else INF) / scale))
+                             between_only, refined_lo / scale, refined_hi / scale))
         self.nlp_exprs.append(expr / scale)
         self.check_exprs.append(expr if check is None else check)
 

@@ -217,12 +217,12 @@ class Transcription:
 
     @cached_property
     def refinement_nodes(self) -> set[int]:
-        """Nodes refinement added. Their rows hold each term at its own bound, without the
-        margin the other nodes keep (the margins guard the motion between nodes; an added node
-        sits where the dense check found the worst value): with the margin there, the 0.220 m
-        tread's round started 3 % of a torque limit short instead of 0.09 % and wandered for
-        600 iterations (docs/experiments.md, "Refinement's nodes without the margins"). The
-        ZMP's margin is part of its row's expression and stays."""
+        """Nodes refinement added. Their rows keep only :data:`~predyn.optim.node.REFINED_MARGIN_SHARE`
+        of each term's margin (an added node sits where the dense check found the worst value,
+        with nodes closer beside it): with the whole margin there, the 0.220 m tread's round
+        started 3 % of a torque limit short instead of 0.09 % and wandered for 600 iterations
+        (docs/experiments.md, "Refinement's nodes without the margins"). The ZMP's margin is
+        part of its row's expression and stays whole."""
         return {k for k, t in enumerate(self.times) if np.min(np.abs(np.asarray(self.added_times) - t), initial=1.0) < 1e-9}
 
     def nodes_of(self, kind: str) -> list[int]:
@@ -275,7 +275,7 @@ class Transcription:
             for k, row in rows:
                 loose = row.term == "stance_contact" and k not in self.contact_nodes
                 band = self.task.all_terms["stance_contact"]["tolerance"] if loose else 0.0
-                lower, upper = (row.bare_lower, row.bare_upper) if k in self.refinement_nodes else (row.lower, row.upper)
+                lower, upper = (row.refined_lower, row.refined_upper) if k in self.refinement_nodes else (row.lower, row.upper)
                 lbg.append(lower - band)
                 ubg.append(upper + band)
                 info.append(RowInfo(row.term, row.label, float(self.times[k])))
