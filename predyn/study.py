@@ -85,8 +85,9 @@ def _dynamic_problem(model: Model, task: StairTask) -> tuple[Transcription, Prob
 
 # the kinematic first guess's grid has this many times the intervals of the task's: on the task's
 # own grid the 0.120 m riser's penalty stage let the lifting toe pass through edge 1's cylinder
-# between two nodes (52 mm deep), and the kinematic solve then swung that foot up to 1.6 m, a
-# start from which the dynamic solve never converged (docs/experiments.md, "The first guess's grid")
+# between two nodes (38 mm deep; 52 mm after the kinematic solve, which swung that foot on up to
+# 1.6 m), a start from which the dynamic solve never converged (docs/experiments.md, "The first
+# guess's grid")
 FIRST_GUESS_REFINEMENT = 2
 
 
