@@ -28,6 +28,16 @@ INF = float("inf")
 REFINED_MARGIN_SHARE = 0.25
 
 
+def _inset(lower: float, upper: float, margin: float) -> tuple[float, float]:
+    """(lower + margin, upper − margin), infinite ends kept; an equality, or a margin wider
+    than the gap, gives the middle."""
+    lo = lower + margin if np.isfinite(lower) else -INF
+    hi = upper - margin if np.isfinite(upper) else INF
+    if lo > hi:
+        lo = hi = 0.5 * (lower + upper)
+    return lo, hi
+
+
 @dataclass(frozen=True)
 class Row:
     """One scalar constraint of a node: nlp bounds (scaled units) and true bounds (own units)."""
@@ -157,15 +167,8 @@ class NodeBuilder:
 
         ``check`` is the same quantity in its own units, for the dense check (default expr).
         """
-        lo = lower + margin if np.isfinite(lower) else -INF
-        hi = upper - margin if np.isfinite(upper) else INF
-        if lo > hi:  # an equality, or a margin wider than the gap: keep the middle
-            lo = hi = 0.5 * (lower + upper)
-        kept = REFINED_MARGIN_SHARE * margin
-        refined_lo = lower + kept if np.isfinite(lower) else -INF
-        refined_hi = upper - kept if np.isfinite(upper) else INF
-        if refined_lo > refined_hi:
-            refined_lo, refined_hi = lo, hi
+        lo, hi = _inset(lower, upper, margin)
+        refined_lo, refined_hi = _inset(lower, upper, REFINED_MARGIN_SHARE * margin)
         self.rows.append(Row(term, label, lo / scale, hi / scale, lower, upper, unit, nlp and term in self.enabled,
                              between_only, refined_lo / scale, refined_hi / scale))
         self.nlp_exprs.append(expr / scale)

@@ -210,10 +210,8 @@ class Transcription:
         node of :attr:`grid_times` (from t = 0), every contact node and every node refinement
         added. The dense check holds the limits everywhere, and a violation between these
         nodes becomes a node of the next round."""
-        kept = np.concatenate([self.grid_times[::int(self.task.all_terms["torque_limits"]["node_stride"])],
-                               self.added_times])
-        near = {k for k, t in enumerate(self.times) if np.min(np.abs(kept - t)) < 1e-9}
-        return near | self.contact_nodes
+        stride = int(self.task.all_terms["torque_limits"]["node_stride"])
+        return self._nodes_at(self.grid_times[::stride]) | self.refinement_nodes | self.contact_nodes
 
     @cached_property
     def refinement_nodes(self) -> set[int]:
@@ -223,7 +221,12 @@ class Transcription:
         started 3 % of a torque limit short instead of 0.09 % and wandered for 600 iterations
         (docs/experiments.md, "Refinement's nodes without the margins"). The ZMP's margin is
         part of its row's expression and stays whole."""
-        return {k for k, t in enumerate(self.times) if np.min(np.abs(np.asarray(self.added_times) - t), initial=1.0) < 1e-9}
+        return self._nodes_at(self.added_times)
+
+    def _nodes_at(self, times) -> set[int]:
+        """Indices of the nodes that lie at one of ``times`` (s)."""
+        times = np.asarray(times, dtype=float)
+        return {k for k, t in enumerate(self.times) if np.min(np.abs(times - t), initial=np.inf) < 1e-9}
 
     def nodes_of(self, kind: str) -> list[int]:
         return [k for k, kk in enumerate(self.kinds) if kk == kind]
