@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -91,6 +92,27 @@ def test_a_refinement_node_keeps_a_quarter_of_each_terms_margin():
     assert bounds("stair_avoidance", label, True)[0] == pytest.approx(share * clearance)
     grid = Transcription(load_model(), task, dynamic=True)
     assert not grid.refinement_nodes and finer.refinement_nodes == {int(np.argmin(np.abs(finer.times - 0.123)))}
+
+
+def test_a_refinement_node_keeps_a_quarter_of_the_zmp_margin_inside_its_rows():
+    """The ZMP row is (CoP's distance inside the edge − margin) · F_z / weight: the margin is in
+    the expression, and an added node keeps REFINED_MARGIN_SHARE of it through its parameter."""
+    task = _small_task(refine=0)
+    finer = Transcription(load_model(), task, dynamic=True).refined((0.123,))
+    nlp, _, _, info = finer.nlp()
+    x = finer.decision_vector(rough_posture(finer.plan, finer.n_ctrl))
+    g = np.asarray(ca.Function("g", [nlp["x"]], [nlp["g"]])(x)).ravel()
+    q, qd, qdd = finer.profiles(x, finer.times)
+    margin = task.terms["zmp"]["margin"]
+    for k, kept in ((int(np.argmin(np.abs(finer.times - 0.123))), REFINED_MARGIN_SHARE * margin), (2, margin)):
+        rows = finer.builders[finer.kinds[k]].rows
+        check = np.asarray(finer.functions[finer.kinds[k]][1](q[k], qd[k], qdd[k], finer.plan.trailing_share(finer.times[k]))).ravel()
+        at = {r.label: i for i, r in enumerate(info) if r.term == "zmp" and abs(r.time - finer.times[k]) < 1e-12}
+        force = g[at["normal_force"]]  # F_z / weight
+        edges = [j for j, r in enumerate(rows) if r.term == "zmp" and r.label != "normal_force"]
+        assert edges and force > 0.1
+        for j in edges:
+            assert g[at[rows[j].label]] == pytest.approx(force * (check[j] - kept), rel=1e-9, abs=1e-12)
 
 
 def test_no_round_after_a_failed_solve():

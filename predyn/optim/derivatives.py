@@ -2,7 +2,8 @@
 
 Each node kind's rows g_k and objective residuals r_k (integrand f_k = ‖r_k‖²) are one SX
 function of the joint state z_k = (j, j̇, j̈) (3 × 49) at the node, through the stance
-root, and of the node's parameters p_k (the load share, a reference posture). The decision
+root, and of the node's parameters p_k (the load share, the share of the ZMP's margin, a
+reference posture). The decision
 vector enters linearly: z_k = A_k x (rows of the B-spline basis matrices). So, exactly,
 
     ∂g_k/∂x = J_k A_k,     ∇²ₓ(σ f + λᵀ g) = Σ_k A_kᵀ H_k A_k,
@@ -29,17 +30,17 @@ N_PARTS = 3  # j, j̇, j̈
 
 
 class NodeKindDerivatives:
-    """SX functions of one node kind, of (z (3·n_joint,), p = [share; q_ref (n_dof,)]): a
-    node function of (q, q̇, q̈, share, q_ref) → (rows g, residuals r) composed with the
+    """SX functions of one node kind, of (z (3·n_joint,), p = [share; margin_share; q_ref (n_dof,)]):
+    a node function of (q, q̇, q̈, share, margin_share, q_ref) → (rows g, residuals r) composed with the
     stance root, and its derivatives (built on first use)."""
 
     def __init__(self, name: str, node: ca.Function, root: ca.Function, n_joint: int) -> None:
         self.name = name
         self.z = ca.SX.sym("z", N_PARTS * n_joint)
-        self.p = ca.SX.sym("p", node.size1_in(4) + 1)
+        self.p = ca.SX.sym("p", node.size1_in(5) + 2)
         q, qd, qdd = root(self.z[:n_joint], self.z[n_joint:2 * n_joint], self.z[2 * n_joint:])
         # the stance root and the node share subexpressions once composed: merge them
-        self.g, self.r = ca.cse(node(q, qd, qdd, self.p[0], self.p[1:]))
+        self.g, self.r = ca.cse(node(q, qd, qdd, self.p[0], self.p[1], self.p[2:]))
         self.f = ca.sumsqr(self.r)
         self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, self.f])  # → (g (rows,), f)
 
@@ -85,7 +86,7 @@ class NodeBlock:
 
     ``picks`` index vec(G) of the (rows × nodes) output, column by column; ``weights`` are
     the quadrature weights of the objective integrand; ``basis`` the (3, nodes, n_ctrl) rows
-    of the B-spline basis and its derivatives at these nodes; ``params`` (1 + n_dof, nodes)
+    of the B-spline basis and its derivatives at these nodes; ``params`` (2 + n_dof, nodes)
     each node's p.
     """
 

@@ -83,6 +83,9 @@ class NodeBuilder:
         self.qd = ca.SX.sym("qd", n)
         self.qdd = ca.SX.sym("qdd", n)
         self.share = ca.SX.sym("share")  # the trailing (right) foot's share of the load in double support
+        # the share of a margin written into a row's expression (the ZMP's) that this node keeps:
+        # 1 on the grid, REFINED_MARGIN_SHARE at refinement's nodes (bounds carry the other margins)
+        self.margin_share = ca.SX.sym("margin_share")
         self.reference = ca.SX.sym("q_ref", n)  # a posture the objective may pull toward (first-guess problem)
         self.loads: list[FootLoad] = []
         self.residuals: ca.SX = ca.SX(0, 1)  # the objective integrand is their sum of squares
@@ -175,14 +178,15 @@ class NodeBuilder:
         self.check_exprs.append(expr if check is None else check)
 
     def function(self, name: str) -> tuple[ca.Function, ca.Function]:
-        """(nlp function: q, qd, qdd, share, q_ref → rows g, objective residuals r (integrand
-        ‖r‖²); check function: q, qd, qdd, share → rows). Common subexpressions are merged
+        """(nlp function: q, qd, qdd, share, margin_share, q_ref → rows g, objective residuals r
+        (integrand ‖r‖²); check function: q, qd, qdd, share → rows). Common subexpressions are merged
         (``ca.cse``): the torques and the ground reaction repeat the same inverse dynamics,
         which halves every derivative built from these."""
         ins = [self.q, self.qd, self.qdd, self.share]
         names = ["q", "qd", "qdd", "share"]
         rows, residuals = ca.cse([ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1), self.residuals])
-        nlp = ca.Function(name, ins + [self.reference], [rows, residuals], names + ["q_ref"], ["g", "r"])
+        nlp = ca.Function(name, ins + [self.margin_share, self.reference], [rows, residuals],
+                          names + ["margin_share", "q_ref"], ["g", "r"])
         check_rows = ca.cse(ca.vertcat(*self.check_exprs) if self.check_exprs else ca.SX(0, 1))
         check = ca.Function(name + "_check", ins, [check_rows], names, ["g"])
         return nlp, check

@@ -5,7 +5,7 @@ The decision vector is ``x = vec(P)``, P of shape (n_ctrl, 49) stored column by 
 ones. At the N nodes t_k the joint profiles are ``J = B0 P``, ``J̇ = B1 P``, ``J̈ = B2 P``
 (B-spline basis matrices); the stance root (:mod:`predyn.optim.root`) adds the global
 DOFs that keep the leading foot's toes still. Each node kind (start, ds, ss, strike)
-has one SX function of (q, q̇, q̈, share, q_ref) → (rows, objective residuals), mapped
+has one SX function of (q, q̇, q̈, share, margin_share, q_ref) → (rows, objective residuals), mapped
 over its nodes; the rows of all nodes, then symmetry and arm–leg coupling, make up g,
 and the residuals' weighted sum of squares the objective (plus the jerk term).
 Derivatives are exact, node by node (:mod:`predyn.optim.derivatives`).
@@ -24,7 +24,7 @@ from predyn.model.schema import Model
 from predyn.optim import terms
 from predyn.optim.bspline import basis, breakpoints, pinned_index
 from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives, derivative_functions
-from predyn.optim.node import NodeBuilder, Row
+from predyn.optim.node import REFINED_MARGIN_SHARE, NodeBuilder, Row
 from predyn.optim.plan import STRIKE_KNEE, StepPlan
 from predyn.optim.root import N_GLOBAL
 from predyn.optim.terms.linear import control_point_bounds, coupling_rows, mirror_matrix, step_advance
@@ -169,13 +169,15 @@ class Transcription:
 
     @cached_property
     def _node_params(self) -> np.ndarray:
-        """p of every node (1 + n_dof, N): the trailing foot's load share; q of the reference
-        posture (zeros without one)."""
+        """p of every node (2 + n_dof, N): the trailing foot's load share; the share of the
+        margins inside row expressions it keeps (see :attr:`refinement_nodes`); q of the
+        reference posture (zeros without one)."""
         shares = np.array([[self.plan.trailing_share(t) for t in self.times]])
+        margins = np.array([[REFINED_MARGIN_SHARE if k in self.refinement_nodes else 1.0 for k in range(len(self.times))]])
         ref = np.zeros((self.model.n_dof, len(self.times)))
         if self.reference is not None:
             ref = self.profiles(self.reference, self.times)[0].T
-        return np.vstack([shares, ref])
+        return np.vstack([shares, margins, ref])
 
     @cached_property
     def functions(self) -> dict[str, tuple[ca.Function, ca.Function]]:
@@ -219,8 +221,8 @@ class Transcription:
         of each term's margin (an added node sits where the dense check found the worst value,
         with nodes closer beside it): with the whole margin there, the 0.220 m tread's round
         started 3 % of a torque limit short instead of 0.09 % and wandered for 600 iterations
-        (docs/experiments.md, "Refinement's nodes without the margins"). The ZMP's margin is
-        part of its row's expression and stays whole."""
+        (docs/experiments.md, "Refinement's nodes without the margins"). The ZMP's margin, part of
+        its row's expression, takes the same share through the node parameter ``margin_share``."""
         return self._nodes_at(self.added_times)
 
     def _nodes_at(self, times) -> set[int]:

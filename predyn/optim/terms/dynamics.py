@@ -74,4 +74,9 @@ def add_zmp(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
             n = edge.normal
             lever = n[0] * ((b.hip[0] - edge.point[0]) * fz + cx) + n[1] * ((b.hip[1] - edge.point[1]) * fz + cy)
             distance = lever / fz
-            b.add("zmp", edge.name, (lever - params["margin"] * fz) / w, 0.0, np.inf, check=distance, unit="m")
+            # the margin multiplies F_z, so it lives in the expression, not the bounds; a node
+            # keeps margin_share of it, the rest added back as a second term, which is exactly 0
+            # on the grid: there the row, its Jacobian and Hessian are bitwise those without it
+            inside = (lever - params["margin"] * fz) / w
+            eased = (1 - b.margin_share) * params["margin"] * fz / w
+            b.add("zmp", edge.name, inside + eased, 0.0, np.inf, check=distance, unit="m")
