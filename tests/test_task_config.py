@@ -45,6 +45,8 @@ BAD = [
     ("step_length = 0.254", "step_length = 0.10", "stairs.step_length", "outside the allowed range [0.15, 0.5]"),
     ("step_time = 0.5", "step_time = 0.0", "motion.step_time", "must be positive"),
     ("margin = 0.02", "margin = -0.02", "terms.zmp.margin", "must be at least 0.0, got -0.02"),
+    ("margin = 0.02", "margin = 0.02\nmax_normal_force = 0.03", "terms.zmp.max_normal_force",
+     "must be above min_normal_force (0.05), got 0.03"),
     ("start_iterations = 50", "start_iterations = -1", "solver.start_iterations", "must be at least 0, got -1"),
     ("step_time = 0.5", "step_time = -1", "motion.step_time", "must be positive"),
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),

@@ -160,6 +160,20 @@ def test_zmp_normal_force_margin_tightens_the_nodes_only(tr):
     assert tight.lower == pytest.approx(0.07) and tight.true_lower == pytest.approx(0.05)
 
 
+def test_zmp_max_normal_force_bounds_the_vertical_ground_force_when_given(tr):
+    over_foot = _over_left_foot(tr)
+    assert worst(tr, "ss", "zmp", over_foot) == 0.0  # no upper bound by default
+    rising = np.zeros(tr.model.n_dof)
+    rising[tr.model.index("pelvis_tz")] = 9.81  # the whole body accelerated up at 1 g: 2 body weights
+    assert worst(tr, "ss", "zmp", over_foot, qdd=rising, labels="normal_force") == 0.0
+    task = tr.task
+    zmp = {**task.all_terms["zmp"], "max_normal_force": 1.5}
+    capped = Transcription(tr.model, dataclasses.replace(task, terms={**task.terms, "zmp": zmp},
+                                                         all_terms={**task.all_terms, "zmp": zmp}), dynamic=True)
+    assert worst(capped, "ss", "zmp", over_foot, labels="normal_force") == 0.0
+    assert worst(capped, "ss", "zmp", over_foot, qdd=rising, labels="normal_force") == pytest.approx(0.5, abs=1e-6)
+
+
 def test_the_dense_check_reports_each_unit_of_the_zmp_term(tr):
     checks = dense_check(tr, tr.decision_vector(rough_posture(tr.plan, tr.n_ctrl)))
     zmp = checks["zmp"]

@@ -27,8 +27,9 @@ TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     # share of each limit kept free on the nodes; rows at every node_stride-th node (1: all;
     # 2 was faster on the default but failed the 0.200 m riser: docs/experiments.md)
     "torque_limits": {"margin": 0.03, "node_stride": 1},
-    # m inside the region on the nodes; share of body weight; share kept above it on the nodes
-    "zmp": {"margin": 0.02, "min_normal_force": 0.05, "normal_force_margin": 0.0},
+    # m inside the region on the nodes; shares of body weight (max: None, no upper bound); share
+    # kept inside them on the nodes
+    "zmp": {"margin": 0.02, "min_normal_force": 0.05, "max_normal_force": None, "normal_force_margin": 0.0},
     "soft_impact": {},
     "arm_leg_coupling": {"gain": 0.3},
     "symmetry": {},
@@ -109,6 +110,14 @@ class StairTask:
         return self.terms.get(name)
 
 
+def _parameter(t: Table, key: str, default: Any) -> Any:
+    """A term parameter: an integer ≥ 1, a number ≥ 0, or (default None) a positive number
+    a task may give or leave out."""
+    if default is None:
+        return t.number(key, positive=True) if t.has(key) else None
+    return t.integer(key, default, low=1) if isinstance(default, int) else t.number(key, default, low=0.0)
+
+
 def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
     """(enabled terms, all terms) with their parameters."""
     out: dict[str, dict[str, Any]] = {}
@@ -120,8 +129,10 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
     for name, defaults in TERM_DEFAULTS.items():
         t = table.table(name, {})
         enabled = t.boolean("enabled", name not in OFF_BY_DEFAULT)
-        params = {k: t.integer(k, v, low=1) if isinstance(v, int) else t.number(k, v, low=0.0)
-                  for k, v in defaults.items()}
+        params = {k: _parameter(t, k, v) for k, v in defaults.items()}
+        if params.get("max_normal_force") is not None and params["max_normal_force"] <= params["min_normal_force"]:
+            raise t.fail(f"must be above min_normal_force ({params['min_normal_force']:g}), got "
+                         f"{params['max_normal_force']:g}", "max_normal_force")
         t.done()
         every[name] = params
         if enabled:

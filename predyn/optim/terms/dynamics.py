@@ -61,10 +61,11 @@ def add_torque_limits(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
 
 
 def add_zmp(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
-    """Normal force pushes (≥ a share of the weight); each foot's CoP inside its support region."""
+    """Normal force pushes (≥ a share of the weight, ≤ ``max_normal_force`` of it); each foot's CoP
+    inside its support region."""
     force, _ = b.ground_wrench
     w = plan.weight
-    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], np.inf,
+    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], params["max_normal_force"] or np.inf,
           margin=params["normal_force_margin"], unit="× body weight")
     feet = loaded_feet(b.kind)
     for load, (foot, tread, region) in zip(b.loads, feet):
