@@ -145,19 +145,19 @@ def test_zmp(tr):
     assert worst(tr, "ss", "zmp", between) > 0.03
     falling = np.zeros(tr.model.n_dof)
     falling[tr.model.index("pelvis_tz")] = -9.81  # free fall: the ground cannot pull
-    assert worst(tr, "ss", "zmp", over_foot, qdd=falling) >= 0.05 - 1e-9
+    assert worst(tr, "ss", "zmp", over_foot, qdd=falling) >= 0.3 - 1e-9
 
 
 def test_zmp_normal_force_margin_tightens_the_nodes_only(tr):
     def normal_force_row(transcription):
         return next(r for r in transcription.builders["ss"].rows if r.label == "normal_force")
 
-    assert normal_force_row(tr).lower == pytest.approx(0.05)  # default: no margin
+    assert normal_force_row(tr).lower == pytest.approx(0.3)  # default: no margin
     task = tr.task
     zmp = {**task.all_terms["zmp"], "normal_force_margin": 0.02}
     tighter = dataclasses.replace(task, terms={**task.terms, "zmp": zmp}, all_terms={**task.all_terms, "zmp": zmp})
     tight = normal_force_row(Transcription(tr.model, tighter, dynamic=True))
-    assert tight.lower == pytest.approx(0.07) and tight.true_lower == pytest.approx(0.05)
+    assert tight.lower == pytest.approx(0.32) and tight.true_lower == pytest.approx(0.3)
 
 
 def test_zmp_max_normal_force_bounds_the_vertical_ground_force_when_given(tr):

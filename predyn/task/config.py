@@ -28,8 +28,10 @@ TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     # 2 was faster on the default but failed the 0.200 m riser: docs/experiments.md)
     "torque_limits": {"margin": 0.03, "node_stride": 1},
     # m inside the region on the nodes; shares of body weight (max: None, no upper bound); share
-    # kept inside them on the nodes
-    "zmp": {"margin": 0.02, "min_normal_force": 0.05, "max_normal_force": None, "normal_force_margin": 0.0},
+    # kept inside them on the nodes. With a push of 0.05 the 0.250 m riser's optimum fell almost
+    # freely at the lift-off (0.062) and its CoP, a moment over that force, swung 44 mm between
+    # two nodes: 0.3 (docs/experiments.md, "The ground's least push")
+    "zmp": {"margin": 0.02, "min_normal_force": 0.3, "max_normal_force": None, "normal_force_margin": 0.0},
     "soft_impact": {},
     "arm_leg_coupling": {"gain": 0.3},
     "symmetry": {},
