@@ -52,10 +52,13 @@ class Table:
         return self.data[key]
 
     def number(self, key: str, default: Any = ..., *, low: float | None = None, high: float | None = None,
-               positive: bool = False) -> float:
+               positive: bool = False, infinity: bool = False) -> float:
+        """A number in [low, high]; ``infinity``: ``inf`` is allowed too (meaning no bound)."""
         value = self.raw(key, default)
+        if infinity and value == math.inf:
+            return math.inf
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.fail(f"expected a finite number, got {value!r}", key)
+            raise self.fail(f"expected a finite number{' or inf' if infinity else ''}, got {value!r}", key)
         if positive and value <= 0:
             raise self.fail(f"must be positive, got {value!r}", key)
         self._in_range(key, value, low, high)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from predyn.cli import main
@@ -45,8 +46,10 @@ BAD = [
     ("step_length = 0.254", "step_length = 0.10", "stairs.step_length", "outside the allowed range [0.15, 0.5]"),
     ("step_time = 0.5", "step_time = 0.0", "motion.step_time", "must be positive"),
     ("margin = 0.02", "margin = -0.02", "terms.zmp.margin", "must be at least 0.0, got -0.02"),
-    ("margin = 0.02", "margin = 0.02\nmax_normal_force = 0.25", "terms.zmp.max_normal_force",
+    ("max_normal_force = 1.3", "max_normal_force = 0.25", "terms.zmp.max_normal_force",
      "must be above min_normal_force (0.3), got 0.25"),
+    ("max_normal_force = 1.3", "max_normal_force = nan", "terms.zmp.max_normal_force",
+     "expected a finite number or inf, got nan"),
     ("start_iterations = 50", "start_iterations = -1", "solver.start_iterations", "must be at least 0, got -1"),
     ("step_time = 0.5", "step_time = -1", "motion.step_time", "must be positive"),
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
@@ -106,6 +109,8 @@ def test_set_changes_only_the_values_it_names():
     assert changed.overrides[0] == "stairs.step_height=0.2" and seed.overrides == ()
     no_avoidance = read_task(EXAMPLES / "no_stair_avoidance.toml")
     assert read_task(EXAMPLES / "stair_climb.toml", ["terms.stair_avoidance.enabled=false"]).terms == no_avoidance.terms
+    assert seed.terms["zmp"]["max_normal_force"] == 1.3  # bounded by default; inf: no bound
+    assert read_task(EXAMPLES / "stair_climb.toml", ["terms.zmp.max_normal_force=inf"]).terms["zmp"]["max_normal_force"] == np.inf
 
 
 @pytest.mark.parametrize("item,key,words", [

@@ -148,30 +148,35 @@ def test_zmp(tr):
     assert worst(tr, "ss", "zmp", over_foot, qdd=falling) >= 0.3 - 1e-9
 
 
+def _with_zmp(tr, **params) -> Transcription:
+    """The dynamic transcription of ``tr``'s task with the ZMP term's ``params`` changed."""
+    task = tr.task
+    zmp = {**task.all_terms["zmp"], **params}
+    changed = dataclasses.replace(task, terms={**task.terms, "zmp": zmp}, all_terms={**task.all_terms, "zmp": zmp})
+    return Transcription(tr.model, changed, dynamic=True)
+
+
 def test_zmp_normal_force_margin_tightens_the_nodes_only(tr):
     def normal_force_row(transcription):
         return next(r for r in transcription.builders["ss"].rows if r.label == "normal_force")
 
-    assert normal_force_row(tr).lower == pytest.approx(0.3)  # default: no margin
-    task = tr.task
-    zmp = {**task.all_terms["zmp"], "normal_force_margin": 0.02}
-    tighter = dataclasses.replace(task, terms={**task.terms, "zmp": zmp}, all_terms={**task.all_terms, "zmp": zmp})
-    tight = normal_force_row(Transcription(tr.model, tighter, dynamic=True))
-    assert tight.lower == pytest.approx(0.32) and tight.true_lower == pytest.approx(0.3)
+    default = normal_force_row(tr)  # 0.02 of the weight kept inside [0.3, 1.3] on the nodes
+    assert (default.lower, default.upper) == pytest.approx((0.32, 1.28))
+    assert (default.true_lower, default.true_upper) == pytest.approx((0.3, 1.3))
+    loose = normal_force_row(_with_zmp(tr, normal_force_margin=0.0))
+    assert (loose.lower, loose.upper) == pytest.approx((0.3, 1.3))
 
 
-def test_zmp_max_normal_force_bounds_the_vertical_ground_force_when_given(tr):
+def test_zmp_max_normal_force_bounds_the_vertical_ground_force(tr):
     over_foot = _over_left_foot(tr)
-    assert worst(tr, "ss", "zmp", over_foot) == 0.0  # no upper bound by default
+    assert worst(tr, "ss", "zmp", over_foot) == 0.0
     rising = np.zeros(tr.model.n_dof)
     rising[tr.model.index("pelvis_tz")] = 9.81  # the whole body accelerated up at 1 g: 2 body weights
-    assert worst(tr, "ss", "zmp", over_foot, qdd=rising, labels="normal_force") == 0.0
-    task = tr.task
-    zmp = {**task.all_terms["zmp"], "max_normal_force": 1.5}
-    capped = Transcription(tr.model, dataclasses.replace(task, terms={**task.terms, "zmp": zmp},
-                                                         all_terms={**task.all_terms, "zmp": zmp}), dynamic=True)
-    assert worst(capped, "ss", "zmp", over_foot, labels="normal_force") == 0.0
-    assert worst(capped, "ss", "zmp", over_foot, qdd=rising, labels="normal_force") == pytest.approx(0.5, abs=1e-6)
+    assert worst(tr, "ss", "zmp", over_foot, qdd=rising, labels="normal_force") == pytest.approx(0.7, abs=1e-6)
+    unbounded = _with_zmp(tr, max_normal_force=np.inf)
+    assert worst(unbounded, "ss", "zmp", over_foot, qdd=rising, labels="normal_force") == 0.0
+    assert worst(_with_zmp(tr, max_normal_force=1.5), "ss", "zmp", over_foot, qdd=rising,
+                 labels="normal_force") == pytest.approx(0.5, abs=1e-6)
 
 
 def test_the_dense_check_reports_each_unit_of_the_zmp_term(tr):

@@ -7,6 +7,7 @@ what is allowed. Units: m, s, kg, N; shares are fractions of the step time.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,11 +28,13 @@ TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     # share of each limit kept free on the nodes; rows at every node_stride-th node (1: all;
     # 2 was faster on the default but failed the 0.200 m riser: docs/experiments.md)
     "torque_limits": {"margin": 0.03, "node_stride": 1},
-    # m inside the region on the nodes; shares of body weight (max: None, no upper bound); share
+    # m inside the region on the nodes; shares of body weight (max: inf, no upper bound); share
     # kept inside them on the nodes. With a push of 0.05 the 0.250 m riser's optimum fell almost
     # freely at the lift-off (0.062) and its CoP, a moment over that force, swung 44 mm between
-    # two nodes: 0.3 (docs/experiments.md, "The ground's least push")
-    "zmp": {"margin": 0.02, "min_normal_force": 0.3, "max_normal_force": None, "normal_force_margin": 0.0},
+    # two nodes: 0.3 (docs/experiments.md, "The ground's least push"). Unbounded above, the push
+    # rose to 2.3 before the strike (people: 1.1–1.2): 1.3, kept 0.02 inside ("The ground's push
+    # bounded from above too")
+    "zmp": {"margin": 0.02, "min_normal_force": 0.3, "max_normal_force": 1.3, "normal_force_margin": 0.02},
     "soft_impact": {},
     "arm_leg_coupling": {"gain": 0.3},
     "symmetry": {},
@@ -112,12 +115,16 @@ class StairTask:
         return self.terms.get(name)
 
 
+UNBOUNDED_OK = frozenset({"max_normal_force"})  # term parameters that may be inf: no bound
+
+
 def _parameter(t: Table, key: str, default: Any) -> Any:
-    """A term parameter: an integer ≥ 1, a number ≥ 0, or (default None) a positive number
-    a task may give or leave out."""
-    if default is None:
-        return t.number(key, positive=True) if t.has(key) else None
-    return t.integer(key, default, low=1) if isinstance(default, int) else t.number(key, default, low=0.0)
+    """A term parameter: an integer ≥ 1 or a number ≥ 0 (an upper bound of UNBOUNDED_OK: > 0, or inf)."""
+    if isinstance(default, int):
+        return t.integer(key, default, low=1)
+    if key in UNBOUNDED_OK:
+        return t.number(key, default, positive=True, infinity=True)
+    return t.number(key, default, low=0.0)
 
 
 def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
@@ -132,7 +139,7 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
         t = table.table(name, {})
         enabled = t.boolean("enabled", name not in OFF_BY_DEFAULT)
         params = {k: _parameter(t, k, v) for k, v in defaults.items()}
-        if params.get("max_normal_force") is not None and params["max_normal_force"] <= params["min_normal_force"]:
+        if params.get("max_normal_force", math.inf) <= params.get("min_normal_force", 0.0):
             raise t.fail(f"must be above min_normal_force ({params['min_normal_force']:g}), got "
                          f"{params['max_normal_force']:g}", "max_normal_force")
         t.done()

@@ -65,7 +65,7 @@ def add_zmp(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
     inside its support region."""
     force, _ = b.ground_wrench
     w = plan.weight
-    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], params["max_normal_force"] or np.inf,
+    b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], params["max_normal_force"],
           margin=params["normal_force_margin"], unit="× body weight")
     feet = loaded_feet(b.kind)
     for load, (foot, tread, region) in zip(b.loads, feet):
