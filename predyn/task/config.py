@@ -7,7 +7,6 @@ what is allowed. Units: m, s, kg, N; shares are fractions of the step time.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -127,6 +126,16 @@ def _parameter(t: Table, key: str, default: Any) -> Any:
     return t.number(key, default, low=0.0)
 
 
+BOUND_PAIRS = (("min_normal_force", "max_normal_force"),)  # (lower, upper) parameters of one term
+
+
+def _check_bound_pairs(t: Table, params: dict[str, Any]) -> None:
+    """Refuse an upper-bound parameter at or below its term's lower one, naming the upper."""
+    for lower, upper in BOUND_PAIRS:
+        if lower in params and upper in params and params[upper] <= params[lower]:
+            raise t.fail(f"must be above {lower} ({params[lower]:g}), got {params[upper]:g}", upper)
+
+
 def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
     """(enabled terms, all terms) with their parameters."""
     out: dict[str, dict[str, Any]] = {}
@@ -139,9 +148,7 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
         t = table.table(name, {})
         enabled = t.boolean("enabled", name not in OFF_BY_DEFAULT)
         params = {k: _parameter(t, k, v) for k, v in defaults.items()}
-        if params.get("max_normal_force", math.inf) <= params.get("min_normal_force", 0.0):
-            raise t.fail(f"must be above min_normal_force ({params['min_normal_force']:g}), got "
-                         f"{params['max_normal_force']:g}", "max_normal_force")
+        _check_bound_pairs(t, params)
         t.done()
         every[name] = params
         if enabled:
