@@ -77,6 +77,25 @@ def summary(result: StudyResult) -> dict:
     }
 
 
+def _finite_or_named(value: object) -> object:
+    """``value`` with NumPy scalars as Python numbers and every non-finite float as the
+    string TOML spells it (``"inf"``, ``"-inf"``, ``"nan"``), in nested dicts and lists."""
+    if isinstance(value, dict):
+        return {k: _finite_or_named(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_named(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if np.isfinite(v) else ("nan" if np.isnan(v) else ("inf" if v > 0 else "-inf"))
+    return value
+
+
+def json_text(info: dict) -> str:
+    """``info`` as strict JSON (no NaN or Infinity tokens, which browsers' and most
+    languages' parsers refuse: a task's ``max_normal_force = inf`` is written "inf")."""
+    return json.dumps(_finite_or_named(info), indent=2, default=float, allow_nan=False) + "\n"
+
+
 def failure_reasons(result: StudyResult) -> list[str]:
     """What the FAILED file says, one line each: the solver's status when it did not
     converge, a refinement round that did not (and whose motion the files hold instead),
@@ -112,7 +131,7 @@ def write_run(result: StudyResult, out: Path) -> None:
         info["max_global_residual"] = float(np.max(np.abs(tau[:, :6])))
         info["gait"] = gait_summary(data["time"], data["q"], tau, data["contacts"], model.dof_names,
                                     model.total_mass, tr.plan.weight, tr.plan.step_time, tr.plan.t_ds)
-        write_atomic(tmp / "summary.json", json.dumps(info, indent=2, default=float) + "\n")
+        write_atomic(tmp / "summary.json", json_text(info))
         if not result.success:
             write_atomic(tmp / "FAILED", "\n".join(failure_reasons(result)) + "\n")
         _replace_dir(tmp, out)

@@ -125,3 +125,21 @@ def test_a_bad_set_is_refused_naming_it(tmp_path, capsys, item, key, words):
     err = capsys.readouterr().err
     assert code == 2 and f"(with --set {item})" in err and key in err and words in err
     assert "Traceback" not in err and not out.exists()
+
+
+def test_summary_json_is_strict_when_a_task_says_inf():
+    """An unbounded parameter (``max_normal_force = inf``) is echoed as "inf" in summary.json, whose
+    text has no NaN or Infinity token (browsers' JSON.parse refuses them)."""
+    import json
+
+    from predyn.rundir import json_text
+
+    task = read_task(EXAMPLES / "stair_climb.toml", ["terms.zmp.max_normal_force=inf"])
+    text = json_text({"config": task.raw, "objective": np.float64(np.nan), "spans": [1.5, -np.inf]})
+
+    def refuse(token):
+        raise AssertionError(f"non-strict JSON token {token}")
+
+    back = json.loads(text, parse_constant=refuse)
+    assert back["config"]["terms"]["zmp"]["max_normal_force"] == "inf"
+    assert back["objective"] == "nan" and back["spans"] == [1.5, "-inf"]
