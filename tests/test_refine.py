@@ -21,6 +21,7 @@ from predyn.study import carried_multipliers, refine
 from predyn.task.config import Discretization, StairTask, read_task
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+ADDED = 0.223  # s: the refinement node the tests add, in single support for any double support up to 0.44
 
 
 def _small_task(refine: int) -> StairTask:
@@ -57,12 +58,12 @@ def test_failing_times_become_nodes_and_the_rounds_add_up():
 def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_zero():
     task = _small_task(refine=0)
     tr = Transcription(load_model(), task, dynamic=True)
-    finer = tr.refined((0.223,))
+    finer = tr.refined((ADDED,))
     old, new = tr.nlp()[3], finer.nlp()[3]
     lam_g, lam_x = np.arange(1.0, len(old) + 1.0), np.arange(tr.n_x, dtype=float)
     carried, carried_x = carried_multipliers(tr, finer, (lam_g, lam_x))
     assert carried.shape == (len(new),) and carried_x is lam_x
-    added = [i for i, row in enumerate(new) if row.time is not None and abs(row.time - 0.223) < 1e-12]
+    added = [i for i, row in enumerate(new) if row.time is not None and abs(row.time - ADDED) < 1e-12]
     assert added and np.all(carried[added] == 0.0)
     kept = [i for i in range(len(new)) if i not in set(added)]
     assert sorted(carried[kept]) == sorted(lam_g)  # every old row's multiplier lands on its own row once
@@ -72,14 +73,14 @@ def test_a_refinement_carries_each_rows_multiplier_and_starts_the_new_rows_at_ze
 
 def test_a_refinement_node_keeps_a_quarter_of_each_terms_margin():
     task = _small_task(refine=0)
-    finer = Transcription(load_model(), task, dynamic=True).refined((0.223,))
+    finer = Transcription(load_model(), task, dynamic=True).refined((ADDED,))
     _, lbg, ubg, info = finer.nlp()
     margin, share = task.terms["torque_limits"]["margin"], REFINED_MARGIN_SHARE
     assert share == 0.25
 
     def bounds(term: str, label: str, added: bool) -> tuple[float, float]:
         i = next(i for i, r in enumerate(info) if r.term == term and r.label == label
-                 and (abs(r.time - 0.223) < 1e-12) == added)
+                 and (abs(r.time - ADDED) < 1e-12) == added)
         return lbg[i], ubg[i]
 
     for label in ("knee_flexion_l", "hip_rotation_r"):  # torque rows, in units of the larger limit
@@ -87,24 +88,24 @@ def test_a_refinement_node_keeps_a_quarter_of_each_terms_margin():
         freed = (1 - share) * margin
         assert np.allclose(at_added, (at_grid[0] - freed, at_grid[1] + freed)) and at_added[0] < 0.0 < at_added[1]
     clearance = task.terms["stair_avoidance"]["margin"]
-    label = next(r.label for r in info if r.term == "stair_avoidance" and abs(r.time - 0.223) < 1e-12)
+    label = next(r.label for r in info if r.term == "stair_avoidance" and abs(r.time - ADDED) < 1e-12)
     assert bounds("stair_avoidance", label, False)[0] == clearance
     assert bounds("stair_avoidance", label, True)[0] == pytest.approx(share * clearance)
     grid = Transcription(load_model(), task, dynamic=True)
-    assert not grid.refinement_nodes and finer.refinement_nodes == {int(np.argmin(np.abs(finer.times - 0.223)))}
+    assert not grid.refinement_nodes and finer.refinement_nodes == {int(np.argmin(np.abs(finer.times - ADDED)))}
 
 
 def test_a_refinement_node_keeps_a_quarter_of_the_zmp_margin_inside_its_rows():
     """The ZMP row is (CoP's distance inside the edge − margin) · F_z / weight: the margin is in
     the expression, and an added node keeps REFINED_MARGIN_SHARE of it through its parameter."""
     task = _small_task(refine=0)
-    finer = Transcription(load_model(), task, dynamic=True).refined((0.223,))
+    finer = Transcription(load_model(), task, dynamic=True).refined((ADDED,))
     nlp, _, _, info = finer.nlp()
     x = finer.decision_vector(rough_posture(finer.plan, finer.n_ctrl))
     g = np.asarray(ca.Function("g", [nlp["x"]], [nlp["g"]])(x)).ravel()
     q, qd, qdd = finer.profiles(x, finer.times)
     margin = task.terms["zmp"]["margin"]
-    for k, kept in ((int(np.argmin(np.abs(finer.times - 0.223))), REFINED_MARGIN_SHARE * margin),
+    for k, kept in ((int(np.argmin(np.abs(finer.times - ADDED))), REFINED_MARGIN_SHARE * margin),
                      (int(np.argmin(np.abs(finer.times - 0.3))), margin)):
         rows = finer.builders[finer.kinds[k]].rows
         check = np.asarray(finer.functions[finer.kinds[k]][1](q[k], qd[k], qdd[k], finer.plan.trailing_share(finer.times[k]))).ravel()
@@ -129,8 +130,8 @@ def test_a_refined_transcription_shares_the_node_functions():
     task = _small_task(refine=0)
     tr = Transcription(load_model(), task, dynamic=True)
     derivatives = tr.node_derivatives
-    new = tr.refined((0.223,))
-    assert new.added_times == (0.223,) and np.min(np.abs(new.times - 0.223)) < 1e-12
+    new = tr.refined((ADDED,))
+    assert new.added_times == (ADDED,) and np.min(np.abs(new.times - ADDED)) < 1e-12
     assert new.node_derivatives is derivatives and new.builders is tr.builders
     assert new.nlp()[1].size > tr.nlp()[1].size  # the added node brings its rows
 
