@@ -1,6 +1,6 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
-Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list] [--set TABLE.KEY=VALUE]`` (default: the first
+Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list] [--set TABLE.KEY=VALUE] [--start RUN_DIR]`` (default: the first
 ten variants, ≈ 1 h on 2 cores with 0.2.0's body, two of them stopped by the 900 s limit;
 ``--wide`` adds the ten further from the seed's stair). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed as ``predyn solve --set`` changes
@@ -9,7 +9,8 @@ solver's status, the dense check, each round's iterations (the solve, then refin
 the dynamic solve time, the effort ∫ Σ τ² dt (N²·m²·s, whichever effort the task minimizes), the knee's flexion at its strike and its peak stance
 extensor moment (``summary.json``'s gait block), and the violated terms; then how many converge and pass, and the median and the sum
 of the dynamic solve times (single cases move ±20–40 % with any change of IPOPT's path,
-so compare changes on these).
+so compare changes on these). ``--start RUN_DIR`` starts every variant from that earlier run
+(``predyn solve --start``), e.g. the default case's, instead of the built-in first guess.
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", dest="common",
                     help="a change for every variant, as predyn solve --set takes it (repeatable), "
                          "e.g. --set terms.torque_limits.node_stride=2")
+    ap.add_argument("--start", metavar="RUN_DIR", type=Path,
+                    help="start every variant from this earlier run's motion (predyn solve --start)")
     args = ap.parse_args()
     names = args.names or list(VARIANTS)[:None if args.wide else FIRST]
     if args.list:
@@ -97,7 +100,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             task = read_task(DEFAULT, variant_overrides(name, Path(tmp)) + args.common)
             start = time.perf_counter()
-            result = run_study(task)
+            result = run_study(task, start=args.start)
             wall = time.perf_counter() - start
             write_run(result, Path(tmp) / "run")  # as `predyn solve` writes it: summary.json with its gait block
             s = json.loads((Path(tmp) / "run" / "summary.json").read_text())

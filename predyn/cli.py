@@ -89,7 +89,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     task = read_task(args.config, args.overrides)
     check_out_dir(Path(args.out))
     start = time.perf_counter()
-    result = run_study(task, quiet=args.quiet)
+    result = run_study(task, quiet=args.quiet, start=Path(args.start) if args.start else None)
     write_run(result, Path(args.out))
     if not args.quiet:
         print(outcome_line(result, time.perf_counter() - start, args.out))
@@ -141,6 +141,9 @@ def parser() -> argparse.ArgumentParser:
     solve.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", dest="overrides",
                        help="change one value of the task file for this run (repeatable), e.g. "
                             "--set stairs.step_height=0.2 --set terms.stair_avoidance.enabled=false")
+    solve.add_argument("--start", metavar="RUN_DIR",
+                       help="first guess: the motion of an earlier run (e.g. the default case's, for a "
+                            "variant of it) instead of the built-in kinematic one")
     solve.set_defaults(func=cmd_solve)
 
     inv = sub.add_parser("inverse", help="joint torques of a recorded motion: DIR/torques.csv")

@@ -61,7 +61,8 @@ def summary(result: StudyResult) -> dict:
         "non_finite_result": rep.non_finite,  # true: the solver ended on NaN/inf; the files hold its start
         "iterations": rep.iterations,
         "solve_time_s": rep.seconds,
-        "first_guess": {"solver_status": result.first_guess.status, "iterations": result.first_guess.iterations,
+        "first_guess": {**(result.started_from or {"solver_status": result.first_guess.status,
+                                                    "iterations": result.first_guess.iterations}),
                         "solve_time_s": result.first_guess.seconds},
         "n_dof": model.n_dof,
         "n_variables": tr.n_x,

@@ -7,8 +7,10 @@ with code 1 when the solver did not converge or the dense check finds a violated
 from __future__ import annotations
 
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -16,6 +18,7 @@ import numpy as np
 from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
+from predyn.optim.earlier import fitted_start, read_earlier_run
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.option_check import check_solver_options
 from predyn.optim.plan import StepPlan
@@ -50,6 +53,7 @@ class StudyResult:
     checks: dict[str, TermCheck]
     penetration: dict
     rounds: list[SolveRound]
+    started_from: dict | None = None  # the earlier run the first guess was fitted to (``--start``); None: built in
 
     @property
     def status(self) -> str:
@@ -119,25 +123,37 @@ def _messages(quiet: bool) -> Callable[[str], None]:
     return lambda text: sys.stderr.write(f"{clear}  {text}\n")
 
 
-def run_study(task: StairTask, quiet: bool = True) -> StudyResult:
+def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) -> StudyResult:
+    """The whole study; ``start``: an earlier run directory whose motion is the first guess
+    (:mod:`predyn.optim.earlier`) instead of the built-in kinematic one."""
     check_solver_options(task.solver, task.source)  # a refused option: InputError before any work
     model = load_model(task.model_file)
+    earlier = read_earlier_run(start, model) if start is not None else None  # bad input before any work
     say = _messages(quiet)
-    say("first guess: the kinematic problem …")
-    # the dynamic problem's functions are built (≈ 5.5 s) while IPOPT solves the first guess
-    # (≈ 6.5 s): CasADi's solvers let go of Python's lock
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        built = pool.submit(_dynamic_problem, model, task)
-        guess = kinematic_first_guess(model, task)
-        tr, problem = built.result()
-    say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
+    started_from = None
+    if earlier is None:
+        say("first guess: the kinematic problem …")
+        # the dynamic problem's functions are built (≈ 5.5 s) while IPOPT solves the first guess
+        # (≈ 6.5 s): CasADi's solvers let go of Python's lock
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            built = pool.submit(_dynamic_problem, model, task)
+            guess = kinematic_first_guess(model, task)
+            tr, problem = built.result()
+        say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
+    else:
+        tic = time.perf_counter()
+        tr, problem = _dynamic_problem(model, task)
+        x0, rms = fitted_start(earlier, tr)
+        guess = SolverReport(x0, True, "fitted to an earlier run", 0, float("nan"), time.perf_counter() - tic)
+        started_from = earlier.as_dict(rms)
+        say(f"first guess: the motion of {earlier.path} (fit {rms:.1e} rad RMS); the dynamic problem …")
     problem.x0 = np.clip(guess.x, problem.lbx, problem.ubx)
     progress = None if quiet else live_line()
     report = solve(problem, task.solver, progress)
     tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
-    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x), rounds)
+    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x), rounds, started_from)
 
 
 def refine(tr: Transcription, report: SolverReport, progress=None, say: Callable[[str], None] = lambda text: None
