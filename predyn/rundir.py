@@ -20,6 +20,7 @@ from predyn import __version__
 from predyn.errors import InputError
 from predyn.gait import gait_summary
 from predyn.inverse import write_torques
+from predyn.optim.earlier import STATE_FILE, solver_state
 from predyn.stride import stride
 from predyn.study import StudyResult
 from predyn.tables import CONTACT_COLUMNS, read_dof_table, table_text, write_atomic
@@ -145,6 +146,8 @@ def write_run(result: StudyResult, out: Path) -> None:
         info["gait"] = gait_summary(data["time"], data["q"], tau, data["contacts"], model.dof_names,
                                     model.total_mass, tr.plan.weight, tr.plan.step_time, tr.plan.t_ds)
         write_atomic(tmp / "summary.json", json_text(info))
+        if result.report.multipliers is not None:
+            write_atomic(tmp / STATE_FILE, json_text(solver_state(tr, result.report.multipliers)))
         if not result.success:
             write_atomic(tmp / "FAILED", "\n".join(failure_reasons(result)) + "\n")
         _replace_dir(tmp, out)

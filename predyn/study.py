@@ -18,7 +18,7 @@ import numpy as np
 from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
-from predyn.optim.earlier import fitted_start, read_earlier_run
+from predyn.optim.earlier import fitted_start, read_earlier_run, start_multipliers
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.option_check import check_solver_options
 from predyn.optim.plan import StepPlan
@@ -146,10 +146,16 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
         x0, rms = fitted_start(earlier, tr)
         guess = SolverReport(x0, True, "fitted to an earlier run", 0, float("nan"), time.perf_counter() - tic)
         started_from = earlier.as_dict(rms)
-        say(f"first guess: the motion of {earlier.path} (fit {rms:.1e} rad RMS); the dynamic problem …")
+        carried = "with" if earlier.state is not None else "without"
+        say(f"first guess: the motion of {earlier.path} (fit {rms:.1e} rad RMS), {carried} its multipliers; "
+            "the dynamic problem …")
     problem.x0 = np.clip(guess.x, problem.lbx, problem.ubx)
     progress = None if quiet else live_line()
-    report = solve(problem, task.solver, progress)
+    multipliers = start_multipliers(earlier, tr) if earlier is not None else None
+    if multipliers is not None:  # IPOPT restarts warm from the earlier solution, no limited-memory start
+        report = resolve(problem, task.solver, multipliers, progress)
+    else:
+        report = solve(problem, task.solver, progress)
     tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line

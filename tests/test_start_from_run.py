@@ -13,7 +13,7 @@ import pytest
 
 from predyn.cli import main
 from predyn.model.io import load_model
-from predyn.optim.earlier import fitted_start, read_earlier_run
+from predyn.optim.earlier import STATE_FILE, fitted_start, read_earlier_run, start_multipliers
 from predyn.optim.transcription import Transcription
 from predyn.task.config import read_task
 from predyn.tables import read_dof_table
@@ -49,6 +49,11 @@ def test_the_fit_gives_an_earlier_run_of_the_same_task_back(earlier):
     times, q = read_dof_table(earlier / "motion.csv", model.dof_names)
     first = times <= tr.plan.step_time + 1e-12
     assert np.max(np.abs(tr.profiles(x, times[first])[0] - q[first])) < 1e-8
+    # every row of the same problem keeps its multiplier, the bounds theirs
+    saved = json.loads((earlier / STATE_FILE).read_text())
+    lam_g, lam_x = start_multipliers(start, tr)
+    assert len(lam_g) == len(saved["rows"]["multiplier"]) and np.array_equal(lam_g, saved["rows"]["multiplier"])
+    assert np.array_equal(tr.control_points(lam_x), saved["bound_multipliers"]) and np.any(lam_g != 0)
 
 
 def test_a_variant_starts_from_the_earlier_motion_and_says_so(earlier, tmp_path):
@@ -59,9 +64,18 @@ def test_a_variant_starts_from_the_earlier_motion_and_says_so(earlier, tmp_path)
     summary = json.loads((out / "summary.json").read_text())
     first = summary["first_guess"]
     assert first["from_run"] == str(earlier) and first["from_run_step_time"] == 0.5
-    assert 0.0 < first["fit_rms_rad"] < 0.05 and "solver_status" not in first
-    assert f"first guess: the motion of {earlier}" in text
+    assert 0.0 < first["fit_rms_rad"] < 0.05 and "solver_status" not in first and first["multipliers"]
+    assert f"first guess: the motion of {earlier}" in text and "with its multipliers" in text
     assert code == 1 and summary["solver_status"] == "Maximum_Iterations_Exceeded" and summary["iterations"] == 2
+
+
+def test_without_a_solver_state_the_motion_alone_starts_the_solve(earlier, tmp_path):
+    start = _broken_copy(earlier, tmp_path, lambda run: (run / STATE_FILE).unlink())
+    out = tmp_path / "variant"
+    code, text = solve(out, [*SMALL, "solver.max_iterations=1"], "--start", str(start))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["first_guess"]["multipliers"] is False and "without its multipliers" in text
+    assert summary["iterations"] == 1 and (out / STATE_FILE).exists()
 
 
 def _broken_copy(earlier: Path, tmp_path: Path, change) -> Path:
@@ -89,6 +103,7 @@ def _no_step_time(run: Path) -> None:
     (lambda run: (run / "summary.json").unlink(), "is not a run directory"),
     (_drop_column, "motion.csv: header: missing column 'knee_flexion_r'"),
     (_no_step_time, "summary.json: step_time: None is not a positive time"),
+    (lambda run: (run / STATE_FILE).write_text('{"rows": '), "solver_state.json: cannot be read as a predyn solver state"),
 ])
 def test_a_start_that_is_not_a_usable_run_is_refused_before_any_work(earlier, tmp_path, change, said):
     out = tmp_path / "out"

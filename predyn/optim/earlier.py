@@ -9,6 +9,12 @@ B-spline fit, clipped to the joint limits; the 6 global DOFs follow from the sta
 as always. With the same step time, double-support share and control points the knots
 are the same and the fit gives the earlier control points back (to the CSV's rounding,
 which is none: it holds full-precision numbers).
+
+A run directory also keeps the solver's multipliers (``solver_state.json``, written by
+:func:`solver_state`): each row's by term, label and node time, and each control point's
+bound multiplier. Laid onto the new problem's rows (a row whose node, through the same
+time map, is one of the new nodes keeps its multiplier; others start at 0), they let
+IPOPT restart warm from the earlier solution (:func:`~predyn.optim.solvers.resolve`).
 """
 
 from __future__ import annotations
@@ -37,11 +43,13 @@ class EarlierRun:
     status: str
     times: np.ndarray
     joints: np.ndarray
+    state: dict | None = None  # solver_state.json's content; None: the run has none
+
 
     def as_dict(self, fit_rms: float) -> dict:
         """summary.json's ``first_guess`` of a run started from this one."""
         return {"from_run": str(self.path), "from_run_status": self.status, "from_run_step_time": self.step_time,
-                "fit_rms_rad": fit_rms}
+                "fit_rms_rad": fit_rms, "multipliers": self.state is not None}
 
 
 def read_earlier_run(path: Path, model: Model) -> EarlierRun:
@@ -64,7 +72,58 @@ def read_earlier_run(path: Path, model: Model) -> EarlierRun:
         raise InputError(str(motion_file), "time", f"does not run from 0 to the step time {step_time} s")
     if not np.all(np.isfinite(q[first])):
         raise InputError(str(motion_file), "", "holds values that are not finite numbers in its first step")
-    return EarlierRun(path, step_time, t_ds, str(summary.get("status", "unknown")), times[first], q[first, N_GLOBAL:])
+    state = _read_state(path / STATE_FILE, model) if (path / STATE_FILE).exists() else None
+    return EarlierRun(path, step_time, t_ds, str(summary.get("status", "unknown")), times[first], q[first, N_GLOBAL:],
+                      state)
+
+
+STATE_FILE = "solver_state.json"
+
+
+def solver_state(tr: Transcription, multipliers: tuple[np.ndarray, np.ndarray]) -> dict:
+    """solver_state.json: the multipliers (λ_g, λ_x) of ``tr``'s NLP, rows by term, label
+    and node time (s; null for rows on control points), bounds as (n_ctrl, n_joint)."""
+    lam_g, lam_x = (np.asarray(m, dtype=float).ravel() for m in multipliers)
+    rows = tr.nlp()[3]
+    return {"about": "the solver's multipliers of the solved NLP (its scaled rows), for predyn solve --start",
+            "joints": list(tr.model.dof_names[N_GLOBAL:]), "control_points": tr.n_ctrl,
+            "bound_multipliers": tr.control_points(lam_x).tolist(),
+            "rows": {"term": [r.term for r in rows], "label": [r.label for r in rows],
+                     "time": [r.time for r in rows], "multiplier": lam_g.tolist()}}
+
+
+def _read_state(path: Path, model: Model) -> dict:
+    """A solver_state.json, its arrays checked against each other and the model's joints."""
+    try:
+        state = json.loads(path.read_text())
+        rows, bounds = state["rows"], np.asarray(state["bound_multipliers"], dtype=float)
+        lengths = {len(rows[k]) for k in ("term", "label", "time", "multiplier")}
+        np.asarray(rows["multiplier"], dtype=float)
+        ok = state["joints"] == list(model.dof_names[N_GLOBAL:]) and len(lengths) == 1 \
+            and bounds.shape == (state["control_points"], model.n_dof - N_GLOBAL)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(str(path), "", f"cannot be read as a predyn solver state ({exc!r})") from None
+    if not ok:
+        raise InputError(str(path), "", "does not match the model's joints or its own row count; delete it "
+                                        "to start from the motion alone")
+    return state
+
+
+def start_multipliers(earlier: EarlierRun, tr: Transcription) -> tuple[np.ndarray, np.ndarray] | None:
+    """(λ_g, λ_x) of ``earlier``'s solver state laid onto ``tr``'s NLP (see the module's
+    docstring); λ_x only with the same number of control points (else 0). None: no state."""
+    if earlier.state is None:
+        return None
+    rows = earlier.state["rows"]
+    mapped = np.interp([t if t is not None else np.nan for t in rows["time"]],
+                       [0.0, earlier.double_support_time, earlier.step_time], [0.0, tr.plan.t_ds, tr.plan.step_time])
+    old = {(term, label, None if t is None else round(float(m), 9)): value
+           for term, label, t, m, value in zip(rows["term"], rows["label"], rows["time"], mapped, rows["multiplier"])}
+    lam_g = np.array([old.get((r.term, r.label, None if r.time is None else round(r.time, 9)), 0.0)
+                      for r in tr.nlp()[3]])
+    bounds = np.asarray(earlier.state["bound_multipliers"], dtype=float)
+    lam_x = Transcription.decision_vector(bounds) if bounds.shape[0] == tr.n_ctrl else np.zeros(tr.n_x)
+    return lam_g, lam_x
 
 
 def _time(summary: object, key: str, source: Path) -> float:
