@@ -18,7 +18,7 @@ import numpy as np
 from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
-from predyn.optim.earlier import fitted_start, read_earlier_run, start_multipliers
+from predyn.optim.earlier import EarlierRun, fitted_start, read_earlier_run, start_multipliers
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.option_check import check_solver_options
 from predyn.optim.plan import StepPlan
@@ -123,6 +123,19 @@ def _messages(quiet: bool) -> Callable[[str], None]:
     return lambda text: sys.stderr.write(f"{clear}  {text}\n")
 
 
+def _fitted_first_guess(earlier: EarlierRun, model: Model, task: StairTask, say: Callable[[str], None]
+                        ) -> tuple[Transcription, Problem, SolverReport, dict]:
+    """The dynamic problem and a first guess fitted to an earlier run, with summary.json's
+    record of it."""
+    carried = "with" if earlier.state is not None else "without"
+    say(f"first guess: the motion of {earlier.path}, {carried} its multipliers; the dynamic problem …")
+    tr, problem = _dynamic_problem(model, task)
+    tic = time.perf_counter()
+    x0, rms = fitted_start(earlier, tr)
+    guess = SolverReport(x0, True, "fitted to an earlier run", 0, float("nan"), time.perf_counter() - tic)
+    return tr, problem, guess, earlier.as_dict(rms)
+
+
 def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) -> StudyResult:
     """The whole study; ``start``: an earlier run directory whose motion is the first guess
     (:mod:`predyn.optim.earlier`) instead of the built-in kinematic one."""
@@ -141,14 +154,7 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
             tr, problem = built.result()
         say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
     else:
-        tic = time.perf_counter()
-        tr, problem = _dynamic_problem(model, task)
-        x0, rms = fitted_start(earlier, tr)
-        guess = SolverReport(x0, True, "fitted to an earlier run", 0, float("nan"), time.perf_counter() - tic)
-        started_from = earlier.as_dict(rms)
-        carried = "with" if earlier.state is not None else "without"
-        say(f"first guess: the motion of {earlier.path} (fit {rms:.1e} rad RMS), {carried} its multipliers; "
-            "the dynamic problem …")
+        tr, problem, guess, started_from = _fitted_first_guess(earlier, model, task, say)
     problem.x0 = np.clip(guess.x, problem.lbx, problem.ubx)
     progress = None if quiet else live_line()
     multipliers = start_multipliers(earlier, tr) if earlier is not None else None

@@ -54,6 +54,9 @@ def test_the_fit_gives_an_earlier_run_of_the_same_task_back(earlier):
     lam_g, lam_x = start_multipliers(start, tr)
     assert len(lam_g) == len(saved["rows"]["multiplier"]) and np.array_equal(lam_g, saved["rows"]["multiplier"])
     assert np.array_equal(tr.control_points(lam_x), saved["bound_multipliers"]) and np.any(lam_g != 0)
+    # a longer step with the same shares: its grid is the earlier one stretched, so every row maps
+    longer = Transcription(model, read_task(str(CONFIG), [*SMALL, "motion.step_time=0.6"]), dynamic=True)
+    assert np.array_equal(start_multipliers(start, longer)[0], saved["rows"]["multiplier"])
 
 
 def test_a_variant_starts_from_the_earlier_motion_and_says_so(earlier, tmp_path):
