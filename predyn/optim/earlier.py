@@ -12,9 +12,9 @@ which is none: it holds full-precision numbers).
 
 A run directory also keeps the solver's multipliers (``solver_state.json``, written by
 :func:`solver_state`): each row's by term, label and node time, and each control point's
-bound multiplier. Laid onto the new problem's rows (a row whose node, through the same
-time map, is one of the new nodes keeps its multiplier; others start at 0), they let
-IPOPT restart warm from the earlier solution (:func:`~predyn.optim.solvers.resolve`).
+bound multiplier. Laid onto the new problem's rows (each takes the multiplier of its
+term and label at the nearest earlier node, through the same time map), they let IPOPT
+restart warm from the earlier solution (:func:`~predyn.optim.solvers.resolve`).
 """
 
 from __future__ import annotations
@@ -110,17 +110,29 @@ def _read_state(path: Path, model: Model) -> dict:
 
 
 def start_multipliers(earlier: EarlierRun, tr: Transcription) -> tuple[np.ndarray, np.ndarray] | None:
-    """(λ_g, λ_x) of ``earlier``'s solver state laid onto ``tr``'s NLP (see the module's
-    docstring); λ_x only with the same number of control points (else 0). None: no state."""
+    """(λ_g, λ_x) of ``earlier``'s solver state laid onto ``tr``'s NLP: a row at a node takes
+    the multiplier of the earlier row of its term and label whose node, through the time
+    map, lies nearest to it (within half the new grid's widest gap; else 0); a row on
+    control points that of the same row. λ_x only with the same number of control points
+    (else 0). None: the run kept no solver state."""
     if earlier.state is None:
         return None
     rows = earlier.state["rows"]
-    mapped = np.interp([t if t is not None else np.nan for t in rows["time"]],
-                       [0.0, earlier.double_support_time, earlier.step_time], [0.0, tr.plan.t_ds, tr.plan.step_time])
-    old = {(term, label, None if t is None else round(float(m), 9)): value
-           for term, label, t, m, value in zip(rows["term"], rows["label"], rows["time"], mapped, rows["multiplier"])}
-    lam_g = np.array([old.get((r.term, r.label, None if r.time is None else round(r.time, 9)), 0.0)
-                      for r in tr.nlp()[3]])
+    timed: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    untimed: dict[tuple[str, str], float] = {}
+    for term, label, t, value in zip(rows["term"], rows["label"], rows["time"], rows["multiplier"]):
+        if t is None:
+            untimed[(term, label)] = value
+        else:
+            timed.setdefault((term, label), []).append((float(_on_new_step(earlier, t, tr)), value))
+    reach = 0.5 * float(np.max(np.diff(tr.times)))
+    lam_g = np.zeros(len(tr.nlp()[3]))
+    for i, r in enumerate(tr.nlp()[3]):
+        if r.time is None:
+            lam_g[i] = untimed.get((r.term, r.label), 0.0)
+        elif (r.term, r.label) in timed:
+            t, value = min(timed[(r.term, r.label)], key=lambda tv: abs(tv[0] - r.time))
+            lam_g[i] = value if abs(t - r.time) <= reach else 0.0
     bounds = np.asarray(earlier.state["bound_multipliers"], dtype=float)
     lam_x = Transcription.decision_vector(bounds) if bounds.shape[0] == tr.n_ctrl else np.zeros(tr.n_x)
     return lam_g, lam_x
@@ -134,16 +146,16 @@ def _time(summary: object, key: str, source: Path) -> float:
     return float(value)
 
 
-def _mapped_times(earlier: EarlierRun, step_time: float, t_ds: float) -> np.ndarray:
-    """The earlier sample times on the new step (s): [0, t_ds,old] onto [0, t_ds] and
-    [t_ds,old, T_old] onto [t_ds, T], each linearly."""
-    return np.interp(earlier.times, [0.0, earlier.double_support_time, earlier.step_time], [0.0, t_ds, step_time])
+def _on_new_step(earlier: EarlierRun, times: np.ndarray | float, tr: Transcription) -> np.ndarray:
+    """Earlier times (s) on ``tr``'s step: [0, t_ds,old] onto [0, t_ds] and [t_ds,old, T_old]
+    onto [t_ds, T], each linearly."""
+    return np.interp(times, [0.0, earlier.double_support_time, earlier.step_time], [0.0, tr.plan.t_ds, tr.plan.step_time])
 
 
 def fitted_start(earlier: EarlierRun, tr: Transcription) -> tuple[np.ndarray, float]:
     """The decision vector (n_x,) fitting ``earlier``'s joint profiles on ``tr``'s step,
     clipped to ``tr``'s bounds, and the fit's RMS residual (rad) at the earlier samples."""
-    basis = tr.basis(_mapped_times(earlier, tr.plan.step_time, tr.plan.t_ds))
+    basis = tr.basis(_on_new_step(earlier, earlier.times, tr))
     p, *_ = np.linalg.lstsq(basis, earlier.joints, rcond=None)
     rms = float(np.sqrt(np.mean((basis @ p - earlier.joints) ** 2)))
     lo, hi = tr.bounds()
