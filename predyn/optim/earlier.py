@@ -31,6 +31,8 @@ from predyn.optim.root import N_GLOBAL
 from predyn.optim.transcription import Transcription
 from predyn.tables import read_dof_table
 
+STATE_FILE = "solver_state.json"  # in a run directory: the solver's multipliers (:func:`solver_state`)
+
 
 @dataclass(frozen=True)
 class EarlierRun:
@@ -44,7 +46,6 @@ class EarlierRun:
     times: np.ndarray
     joints: np.ndarray
     state: dict | None = None  # solver_state.json's content; None: the run has none
-
 
     def as_dict(self, fit_rms: float) -> dict:
         """summary.json's ``first_guess`` of a run started from this one."""
@@ -76,8 +77,6 @@ def read_earlier_run(path: Path, model: Model) -> EarlierRun:
     return EarlierRun(path, step_time, t_ds, str(summary.get("status", "unknown")), times[first], q[first, N_GLOBAL:],
                       state)
 
-
-STATE_FILE = "solver_state.json"
 
 
 def solver_state(tr: Transcription, multipliers: tuple[np.ndarray, np.ndarray]) -> dict:
