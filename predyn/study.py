@@ -18,7 +18,7 @@ import numpy as np
 from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.optim.check import TermCheck, dense_check, stair_penetration
-from predyn.optim.earlier import EarlierRun, fitted_start, read_earlier_run, start_multipliers
+from predyn.optim.earlier import EarlierRun, fitted_start, read_earlier_run, start_multipliers, unusable_multipliers
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.option_check import check_solver_options
 from predyn.optim.plan import StepPlan
@@ -127,13 +127,14 @@ def _fitted_first_guess(earlier: EarlierRun, model: Model, task: StairTask, say:
                         ) -> tuple[Transcription, Problem, SolverReport, dict]:
     """The dynamic problem and a first guess fitted to an earlier run, with summary.json's
     record of it."""
-    carried = "with" if earlier.state is not None else "without"
-    say(f"first guess: the motion of {earlier.path}, {carried} its multipliers; the dynamic problem …")
+    say(f"first guess: the motion of {earlier.path}; the dynamic problem …")
     tr, problem = _dynamic_problem(model, task)
+    why_not = unusable_multipliers(earlier, tr)
+    say("first guess: " + ("with the run's multipliers" if why_not is None else f"without multipliers ({why_not})"))
     tic = time.perf_counter()
     x0, rms = fitted_start(earlier, tr)
     guess = SolverReport(x0, True, "fitted to an earlier run", 0, float("nan"), time.perf_counter() - tic)
-    return tr, problem, guess, earlier.as_dict(rms)
+    return tr, problem, guess, earlier.as_dict(rms, why_not is None)
 
 
 def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) -> StudyResult:

@@ -68,7 +68,7 @@ def test_a_variant_starts_from_the_earlier_motion_and_says_so(earlier, tmp_path)
     first = summary["first_guess"]
     assert first["from_run"] == str(earlier) and first["from_run_step_time"] == 0.5
     assert 0.0 < first["fit_rms_rad"] < 0.05 and "solver_status" not in first and first["multipliers"]
-    assert f"first guess: the motion of {earlier}" in text and "with its multipliers" in text
+    assert f"first guess: the motion of {earlier}" in text and "with the run's multipliers" in text
     assert code == 1 and summary["solver_status"] == "Maximum_Iterations_Exceeded" and summary["iterations"] == 2
 
 
@@ -77,8 +77,18 @@ def test_without_a_solver_state_the_motion_alone_starts_the_solve(earlier, tmp_p
     out = tmp_path / "variant"
     code, text = solve(out, [*SMALL, "solver.max_iterations=1"], "--start", str(start))
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["first_guess"]["multipliers"] is False and "without its multipliers" in text
+    assert summary["first_guess"]["multipliers"] is False and "without multipliers (the run kept none)" in text
     assert summary["iterations"] == 1 and (out / STATE_FILE).exists()
+
+
+def test_multipliers_of_another_objective_are_not_carried(earlier, tmp_path):
+    """They price the earlier run's objective: a task minimizing another starts from the motion alone."""
+    out = tmp_path / "variant"
+    code, text = solve(out, [*SMALL, "objective.effort=torque_over_limit", "solver.max_iterations=1"],
+                       "--start", str(earlier))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["first_guess"]["multipliers"] is False and "the run minimized another objective" in text
+    assert json.loads((out / STATE_FILE).read_text())["objective"] == {"effort": "torque_over_limit", "smoothness": 1e-7}
 
 
 def _broken_copy(earlier: Path, tmp_path: Path, change) -> Path:

@@ -47,10 +47,10 @@ class EarlierRun:
     joints: np.ndarray
     state: dict | None = None  # solver_state.json's content; None: the run has none
 
-    def as_dict(self, fit_rms: float) -> dict:
+    def as_dict(self, fit_rms: float, multipliers: bool) -> dict:
         """summary.json's ``first_guess`` of a run started from this one."""
         return {"from_run": str(self.path), "from_run_status": self.status, "from_run_step_time": self.step_time,
-                "fit_rms_rad": fit_rms, "multipliers": self.state is not None}
+                "fit_rms_rad": fit_rms, "multipliers": multipliers}
 
 
 def read_earlier_run(path: Path, model: Model) -> EarlierRun:
@@ -85,7 +85,7 @@ def solver_state(tr: Transcription, multipliers: tuple[np.ndarray, np.ndarray]) 
     lam_g, lam_x = (np.asarray(m, dtype=float).ravel() for m in multipliers)
     rows = tr.nlp()[3]
     return {"about": "the solver's multipliers of the solved NLP (its scaled rows), for predyn solve --start",
-            "joints": list(tr.model.dof_names[N_GLOBAL:]), "control_points": tr.n_ctrl,
+            "objective": _objective(tr), "joints": list(tr.model.dof_names[N_GLOBAL:]), "control_points": tr.n_ctrl,
             "bound_multipliers": tr.control_points(lam_x).tolist(),
             "rows": {"term": [r.term for r in rows], "label": [r.label for r in rows],
                      "time": [r.time for r in rows], "multiplier": lam_g.tolist()}}
@@ -108,13 +108,28 @@ def _read_state(path: Path, model: Model) -> dict:
     return state
 
 
+def _objective(tr: Transcription) -> dict:
+    """What the multipliers are relative to: the effort measure and the jerk term's weight."""
+    return {"effort": tr.task.objective.effort, "smoothness": tr.task.objective.smoothness}
+
+
+def unusable_multipliers(earlier: EarlierRun, tr: Transcription) -> str | None:
+    """Why ``earlier``'s multipliers cannot start ``tr``'s solve (no state, or one of another
+    objective: its multipliers price another function); None: they can."""
+    if earlier.state is None:
+        return "the run kept none"
+    if earlier.state.get("objective") != _objective(tr):
+        return "the run minimized another objective"
+    return None
+
+
 def start_multipliers(earlier: EarlierRun, tr: Transcription) -> tuple[np.ndarray, np.ndarray] | None:
     """(λ_g, λ_x) of ``earlier``'s solver state laid onto ``tr``'s NLP: a row at a node takes
     the multiplier of the earlier row of its term and label whose node, through the time
     map, lies nearest to it (within half the new grid's widest gap; else 0); a row on
     control points that of the same row. λ_x only with the same number of control points
-    (else 0). None: the run kept no solver state."""
-    if earlier.state is None:
+    (else 0). None: :func:`unusable_multipliers` says why."""
+    if unusable_multipliers(earlier, tr) is not None:
         return None
     rows = earlier.state["rows"]
     timed: dict[tuple[str, str], list[tuple[float, float]]] = {}
