@@ -124,9 +124,9 @@ def _messages(quiet: bool) -> Callable[[str], None]:
 
 
 def _fitted_first_guess(earlier: EarlierRun, model: Model, task: StairTask, say: Callable[[str], None]
-                        ) -> tuple[Transcription, Problem, SolverReport, dict]:
-    """The dynamic problem and a first guess fitted to an earlier run, with summary.json's
-    record of it."""
+                        ) -> tuple[Transcription, Problem, SolverReport, dict, tuple[np.ndarray, np.ndarray] | None]:
+    """The dynamic problem, a first guess fitted to an earlier run, summary.json's record of
+    it, and the run's multipliers laid onto the problem (None where they cannot be used)."""
     say(f"first guess: the motion of {earlier.path}; the dynamic problem …")
     tr, problem = _dynamic_problem(model, task)
     why_not = unusable_multipliers(earlier, tr)
@@ -134,7 +134,8 @@ def _fitted_first_guess(earlier: EarlierRun, model: Model, task: StairTask, say:
     tic = time.perf_counter()
     x0, rms = fitted_start(earlier, tr)
     guess = SolverReport(x0, True, "fitted to an earlier run", 0, float("nan"), time.perf_counter() - tic)
-    return tr, problem, guess, earlier.as_dict(rms, why_not is None)
+    multipliers = start_multipliers(earlier, tr) if why_not is None else None
+    return tr, problem, guess, earlier.as_dict(rms, why_not is None), multipliers
 
 
 def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) -> StudyResult:
@@ -144,7 +145,7 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
     model = load_model(task.model_file)
     earlier = read_earlier_run(start, model) if start is not None else None  # bad input before any work
     say = _messages(quiet)
-    started_from = None
+    started_from, multipliers = None, None
     if earlier is None:
         say("first guess: the kinematic problem …")
         # the dynamic problem's functions are built (≈ 5.5 s) while IPOPT solves the first guess
@@ -155,10 +156,9 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
             tr, problem = built.result()
         say(f"first guess: {guess.status}, {guess.iterations} iterations, {guess.seconds:.1f} s; the dynamic problem …")
     else:
-        tr, problem, guess, started_from = _fitted_first_guess(earlier, model, task, say)
+        tr, problem, guess, started_from, multipliers = _fitted_first_guess(earlier, model, task, say)
     problem.x0 = np.clip(guess.x, problem.lbx, problem.ubx)
     progress = None if quiet else live_line()
-    multipliers = start_multipliers(earlier, tr) if earlier is not None else None
     if multipliers is not None:  # IPOPT restarts warm from the earlier solution, no limited-memory start
         report = resolve(problem, task.solver, multipliers, progress)
     else:

@@ -78,7 +78,6 @@ def read_earlier_run(path: Path, model: Model) -> EarlierRun:
                       state)
 
 
-
 def solver_state(tr: Transcription, multipliers: tuple[np.ndarray, np.ndarray]) -> dict:
     """solver_state.json: the multipliers (λ_g, λ_x) of ``tr``'s NLP, rows by term, label
     and node time (s; null for rows on control points), bounds as (n_ctrl, n_joint)."""
@@ -97,7 +96,7 @@ def _read_state(path: Path, model: Model) -> dict:
         state = json.loads(path.read_text())
         rows, bounds = state["rows"], np.asarray(state["bound_multipliers"], dtype=float)
         lengths = {len(rows[k]) for k in ("term", "label", "time", "multiplier")}
-        np.asarray(rows["multiplier"], dtype=float)
+        np.asarray(rows["multiplier"], dtype=float)  # raises on a multiplier that is not a number
         ok = state["joints"] == list(model.dof_names[N_GLOBAL:]) and len(lengths) == 1 \
             and bounds.shape == (state["control_points"], model.n_dof - N_GLOBAL)
     except (ValueError, KeyError, TypeError) as exc:
@@ -132,16 +131,18 @@ def start_multipliers(earlier: EarlierRun, tr: Transcription) -> tuple[np.ndarra
     if unusable_multipliers(earlier, tr) is not None:
         return None
     rows = earlier.state["rows"]
+    mapped = _on_new_step(earlier, np.array([np.nan if t is None else t for t in rows["time"]], dtype=float), tr)
     timed: dict[tuple[str, str], list[tuple[float, float]]] = {}
     untimed: dict[tuple[str, str], float] = {}
-    for term, label, t, value in zip(rows["term"], rows["label"], rows["time"], rows["multiplier"]):
+    for term, label, t, m, value in zip(rows["term"], rows["label"], rows["time"], mapped, rows["multiplier"]):
         if t is None:
             untimed[(term, label)] = value
         else:
-            timed.setdefault((term, label), []).append((float(_on_new_step(earlier, t, tr)), value))
+            timed.setdefault((term, label), []).append((float(m), value))
     reach = 0.5 * float(np.max(np.diff(tr.times)))
-    lam_g = np.zeros(len(tr.nlp()[3]))
-    for i, r in enumerate(tr.nlp()[3]):
+    new_rows = tr.nlp()[3]
+    lam_g = np.zeros(len(new_rows))
+    for i, r in enumerate(new_rows):
         if r.time is None:
             lam_g[i] = untimed.get((r.term, r.label), 0.0)
         elif (r.term, r.label) in timed:
