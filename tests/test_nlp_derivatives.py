@@ -73,3 +73,33 @@ def test_lagrangian_hessian_matches_finite_differences_of_its_gradient(setup):
         e[j] = H
         fd = (grad_lagrangian(x0 + e) - grad_lagrangian(x0 - e)) / (2 * H)
         assert np.max(np.abs(fd - hess[:, j]) / np.maximum(1.0, np.abs(hess[:, j]))) <= 1e-4
+
+
+def test_each_callback_answers_for_the_point_it_is_given_whatever_was_evaluated_before(setup):
+    """The node derivatives are kept for the last point only: a call at another point recomputes."""
+    tr, nlp, d, x0, rng = setup
+    x1 = x0 + rng.normal(0, 0.01, tr.n_x)
+    lam = rng.normal(size=nlp["g"].numel())
+    fresh = [np.asarray(ca.densify(v)) for v in (*d["grad_f"](x1, []), *d["jac_g"](x1, []), d["hess_lag"](x1, [], 0.7, lam))]
+    d["jac_g"](x0, [])  # the cache now holds x0
+    after = [np.asarray(ca.densify(v)) for v in (d["hess_lag"](x1, [], 0.7, lam), *d["jac_g"](x1, []), *d["grad_f"](x1, []))]
+    for a, b in zip(fresh, [after[3], after[4], after[1], after[2], after[0]]):
+        assert np.array_equal(a, b)
+    assert not np.array_equal(np.asarray(d["jac_g"](x0, [])[0]), fresh[2])
+
+
+def test_the_penalty_problem_keeps_the_callbacks_it_calls_alive(setup):
+    """The first guess's penalty problem calls the node callbacks from its own MX functions;
+    CasADi does not keep Python callbacks alive, the Problem does."""
+    import gc
+
+    from predyn.optim.guess import penalty_problem
+    from predyn.optim.solvers import Problem
+
+    tr, nlp, d, x0, rng = setup
+    lbg, ubg = tr.nlp()[1:3]
+    penalty = penalty_problem(Problem(nlp, x0, -np.inf * np.ones(tr.n_x), np.inf * np.ones(tr.n_x), lbg, ubg,
+                                      tr.derivatives()))
+    gc.collect()
+    f, grad = penalty.derivatives["grad_f"](x0, [])
+    assert np.isfinite(float(f)) and np.all(np.isfinite(np.asarray(grad)))

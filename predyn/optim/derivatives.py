@@ -3,19 +3,21 @@
 Each node kind's rows g_k and objective residuals r_k (integrand f_k = ‖r_k‖²) are one SX
 function of the joint state z_k = (j, j̇, j̈) (3 × 49) at the node, through the stance
 root, and of the node's parameters p_k (the load share, the share of the ZMP's margin, a
-reference posture). The decision
-vector enters linearly: z_k = A_k x (rows of the B-spline basis matrices). So, exactly,
+reference posture). The decision vector enters linearly: z_k = A_k x (rows of the
+B-spline basis matrices). So, exactly,
 
-    ∂g_k/∂x = J_k A_k,     ∇²ₓ(σ f + λᵀ g) = Σ_k A_kᵀ H_k A_k,
+    ∂g_k/∂x = J_k A_k,     ∇ₓf_k = 2 A_kᵀ R_kᵀ r_k,     ∇²ₓ(σ f + λᵀ g) = Σ_k A_kᵀ H_k A_k,
 
-with J_k = ∂g_k/∂z and H_k = ∇²_z(σ w_k f_k + λ_kᵀ g_k) evaluated node by node. The
-objective being a sum of squares, H_k = 2 σ w_k R_kᵀ R_k + ∇²_z(μ_kᵀ r_k + λ_kᵀ g_k) with
-R_k = ∂r_k/∂z and μ_k = 2 σ w_k r_k taken as numbers: the curvature of the effort folds
-into the same weighted sum of torques as the torque-limit rows' (one SX Hessian of a
-linear combination, 2.4× fewer instructions than differentiating ‖r‖² twice), and the
-Gauss–Newton part is a sparse product per node. Letting CasADi differentiate the whole
-NLP graph instead costs a sweep through every node per colour of the Jacobian or
-Hessian (``benchmarks/bench_derivatives.py`` measures both).
+with J_k = ∂g_k/∂z, R_k = ∂r_k/∂z and H_k = 2 σ w_k R_kᵀ R_k + ∇²_z(μ_kᵀ r_k + λ_kᵀ g_k),
+μ_k = 2 σ w_k r_k taken as numbers: the curvature of the effort folds into the same
+weighted sum of torques as the torque-limit rows' (one SX Hessian of a linear
+combination), and the Gauss–Newton part is a product per node. J_k and R_k come from one
+SX Jacobian of [g_k; r_k] (they share the inverse dynamics), evaluated once per iterate
+for the gradient, the Jacobian and the Hessian (:mod:`predyn.optim.nlp_callbacks`).
+
+The SX node functions run in CasADi's virtual machine, mapped over a kind's nodes on
+threads; the products with A_k are small dense contractions done here in numpy: A_k
+touches at most ``WINDOW`` consecutive control points of each DOF.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 N_PARTS = 3  # j, j̇, j̈
+WINDOW = 4  # control points of one DOF a cubic B-spline node depends on, at most
 
 
 class NodeKindDerivatives:
@@ -41,28 +44,20 @@ class NodeKindDerivatives:
         q, qd, qdd = root(self.z[:n_joint], self.z[n_joint:2 * n_joint], self.z[2 * n_joint:])
         # the stance root and the node share subexpressions once composed: merge them
         self.g, self.r = ca.cse(node(q, qd, qdd, self.p[0], self.p[1], self.p[2:]))
-        self.f = ca.sumsqr(self.r)
-        self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, self.f])  # → (g (rows,), f)
+        self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, ca.sumsqr(self.r)])  # → (g (rows,), f)
 
     @cached_property
-    def _stacked_jacobian(self) -> ca.SX:
-        """∂[g; r]/∂z, differentiated once (the torque rows and the effort residuals share it)."""
-        return ca.jacobian(ca.vertcat(self.g, self.r), self.z)
+    def first(self) -> ca.Function:
+        """→ (g (rows,), r (residuals,), ∂[g; r]/∂z ((rows + residuals) × 3·n_joint)), differentiated once."""
+        jac = ca.jacobian(ca.vertcat(self.g, self.r), self.z)
+        return ca.Function(f"{self.name}_first", [self.z, self.p], [self.g, self.r, jac])
 
     @cached_property
-    def jacobian(self) -> ca.Function:
-        """→ ∂g/∂z (rows × 3·n_joint)."""
-        return ca.Function(f"{self.name}_jac", [self.z, self.p], [self._stacked_jacobian[:self.g.numel(), :]])
-
-    @cached_property
-    def gradient(self) -> ca.Function:
-        """→ ∂f/∂z (1 × 3·n_joint), by reverse mode."""
-        return ca.Function(f"{self.name}_grad", [self.z, self.p], [ca.gradient(self.f, self.z).T])
-
-    @cached_property
-    def residual_jacobian(self) -> ca.Function:
-        """→ (r (residuals,), ∂r/∂z (residuals × 3·n_joint))."""
-        return ca.Function(f"{self.name}_rjac", [self.z, self.p], [self.r, self._stacked_jacobian[self.g.numel():, :]])
+    def gauss_newton(self) -> ca.Function:
+        """R (residuals × 3·n_joint, ∂r/∂z's sparsity) → RᵀR: a sparse product (MX, not expanded)."""
+        residual_rows = ca.DM(self.first.sparsity_out(2), 1)[self.g.numel():, :].sparsity()
+        jac = ca.MX.sym("R", residual_rows)
+        return ca.Function(f"{self.name}_gn", [jac], [ca.mtimes(jac.T, jac)])
 
     @cached_property
     def hessian(self) -> ca.Function:
@@ -72,12 +67,54 @@ class NodeKindDerivatives:
         hess = ca.hessian(ca.dot(mu, self.r) + ca.dot(lam, self.g), self.z)[0]
         return ca.Function(f"{self.name}_hess", [self.z, self.p, lam, mu], [hess])
 
-    @cached_property
-    def gauss_newton(self) -> ca.Function:
-        """(R (residuals × 3·n_joint), s) → 2 s RᵀR, a sparse product (MX, not expanded)."""
-        jac = ca.MX.sym("R", self.residual_jacobian.sparsity_out(1))
-        s = ca.MX.sym("s")
-        return ca.Function(f"{self.name}_gn", [jac, s], [2 * s * ca.mtimes(jac.T, jac)])
+
+class Buffered:
+    """A CasADi Function evaluated on numpy arrays without DM conversions (``Function.buffer``).
+
+    :meth:`__call__` takes each input's structural nonzeros (column-major: for a dense
+    matrix ``np.ravel(a, order="F")``) and returns each output's, buffers reused by the next call.
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.fn = fn
+        self.buffer, self._evaluate = fn.buffer()
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self._args):
+            self.buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._res):
+            self.buffer.set_res(i, memoryview(r))
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        for buf, a in zip(self._args, args):
+            buf[:] = a
+        self._evaluate()
+        if self.buffer.ret() != 0:
+            raise RuntimeError(f"{self.fn.name()} failed to evaluate")
+        return self._res
+
+
+def dense_index(sp: ca.Sparsity) -> np.ndarray:
+    """Flat (row-major) positions of ``sp``'s nonzeros, in their order, in a dense (rows, cols) array."""
+    rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
+    return rows * sp.size2() + cols
+
+
+def to_dense(nz: np.ndarray, sp: ca.Sparsity, index: np.ndarray) -> np.ndarray:
+    """(rows, cols) array of nonzeros ``nz`` of ``sp`` at their :func:`dense_index` ``index``."""
+    out = np.zeros(sp.size1() * sp.size2())
+    out[index] = nz
+    return out.reshape(sp.size1(), sp.size2())
+
+
+@dataclass
+class FirstOrder:
+    """One node kind's values and first derivatives at one iterate (numpy, per node c)."""
+
+    g: np.ndarray  # (rows, nodes)
+    r: np.ndarray  # (residuals, nodes)
+    jac_g: np.ndarray  # (nodes, rows, n_joint, 3): ∂g/∂z, z's parts last
+    jac_r: np.ndarray  # (nodes, residuals, 3·n_joint): R = ∂r/∂z
 
 
 @dataclass
@@ -87,7 +124,7 @@ class NodeBlock:
     ``picks`` index vec(G) of the (rows × nodes) output, column by column; ``weights`` are
     the quadrature weights of the objective integrand; ``basis`` the (3, nodes, n_ctrl) rows
     of the B-spline basis and its derivatives at these nodes; ``params`` (2 + n_dof, nodes)
-    each node's p.
+    each node's p. x is vec(P), P (n_ctrl, n_joint).
     """
 
     derivatives: NodeKindDerivatives
@@ -102,83 +139,171 @@ class NodeBlock:
     def n_nodes(self) -> int:
         return self.basis.shape[1]
 
+    @property
+    def n_ctrl(self) -> int:
+        return self.basis.shape[2]
+
+    @property
+    def n_joint(self) -> int:
+        return self.derivatives.value.size1_in(0) // N_PARTS
+
     def _map(self, fn: ca.Function) -> ca.Function:
         return fn.map(self.n_nodes, "thread", self.threads) if self.n_nodes > 1 else fn
 
+    # -- the NLP's graph (MX) ---------------------------------------------------------------
     @cached_property
     def selector(self) -> ca.DM:
-        """A (3·n_joint·nodes × n_joint·n_ctrl): z of node c, part d, DOF i is row c·3·n_joint + d·n_joint + i;
-        x is vec(P), P (n_ctrl, n_joint)."""
+        """A (3·n_joint·nodes × n_joint·n_ctrl): z of node c, part d, DOF i is row c·3·n_joint + d·n_joint + i."""
         parts, nodes, n_ctrl = self.basis.shape
-        n_joint = self.derivatives.value.size1_in(0) // parts
         rows, cols, vals = [], [], []
         for c in range(nodes):
             for d in range(parts):
                 nz = np.flatnonzero(self.basis[d, c])
-                for i in range(n_joint):
-                    rows += [c * parts * n_joint + d * n_joint + i] * len(nz)
+                for i in range(self.n_joint):
+                    rows += [c * parts * self.n_joint + d * self.n_joint + i] * len(nz)
                     cols += [i * n_ctrl + m for m in nz]
                     vals += [self.basis[d, c, m] for m in nz]
-        return ca.DM.triplet(rows, cols, ca.DM(vals), parts * n_joint * nodes, n_joint * n_ctrl)
-
-    def states(self, x: ca.MX) -> ca.MX:
-        """Z (3·n_joint × nodes)."""
-        return ca.reshape(ca.mtimes(self.selector, x), -1, self.n_nodes)
+        return ca.DM.triplet(rows, cols, ca.DM(vals), parts * self.n_joint * nodes, self.n_joint * n_ctrl)
 
     def values(self, x: ca.MX) -> tuple[ca.MX, ca.MX]:
         """(picked rows, Σ weights · f) of these nodes."""
-        g, f = self._map(self.derivatives.value)(self.states(x), ca.DM(self.params))
+        states = ca.reshape(ca.mtimes(self.selector, x), -1, self.n_nodes)
+        g, f = self._map(self.derivatives.value)(states, ca.DM(self.params))
         return ca.vec(g)[self.picks], ca.mtimes(f, ca.DM(self.weights))
 
-    def jacobian(self, x: ca.MX) -> ca.MX:
-        """∂(picked rows)/∂x."""
-        jg = self._map(self.derivatives.jacobian)(self.states(x), ca.DM(self.params))
-        width = jg.shape[1] // self.n_nodes
-        blocks = ca.diagcat(*ca.horzsplit(jg, width)) if self.n_nodes > 1 else jg
-        return ca.mtimes(blocks[self.picks, :], self.selector)
+    # -- numeric derivatives -------------------------------------------------------------------
+    @cached_property
+    def window(self) -> tuple[np.ndarray, np.ndarray]:
+        """(start (nodes,), Bw (3, nodes, WINDOW)): node c depends on control points
+        start_c … start_c + WINDOW − 1 of each DOF, with basis values Bw[:, c]."""
+        starts = np.empty(self.n_nodes, dtype=np.int64)
+        for c in range(self.n_nodes):
+            used = np.flatnonzero(np.any(self.basis[:, c] != 0, axis=0))
+            if used.size and used[-1] - used[0] >= WINDOW:
+                raise ValueError(f"node {c} depends on {used[-1] - used[0] + 1} control points (at most {WINDOW})")
+            starts[c] = min(used[0] if used.size else 0, self.n_ctrl - WINDOW)
+        cols = starts[:, None] + np.arange(WINDOW)
+        return starts, np.take_along_axis(self.basis, cols[None], axis=2)
 
-    def gradient(self, x: ca.MX) -> ca.MX:
-        """∂(Σ weights · f)/∂x as a row."""
-        jf = self._map(self.derivatives.gradient)(self.states(x), ca.DM(self.params))
-        weighted = jf * ca.DM(np.repeat(self.weights, jf.shape[1] // self.n_nodes)).T
-        return ca.mtimes(weighted, self.selector)
+    @cached_property
+    def _first(self) -> Buffered:
+        return Buffered(self._map(self.derivatives.first))
 
-    def hessian(self, x: ca.MX, lam: ca.MX, lam_f: ca.MX) -> ca.MX:
-        """Σ_k A_kᵀ ∇²_z(σ w_k f_k + λ_kᵀ g_k) A_k for multipliers ``lam`` of the picked rows
-        and objective factor ``lam_f`` (σ)."""
-        scatter = ca.DM.triplet(self.picks, list(range(len(self.picks))), ca.DM.ones(len(self.picks)),
-                                self.n_rows * self.n_nodes, len(self.picks))
-        lam_nodes = ca.reshape(ca.mtimes(scatter, lam), self.n_rows, self.n_nodes)
-        kind = self.derivatives
-        states, params = self.states(x), ca.DM(self.params)
-        sigma = lam_f * ca.DM(self.weights).T  # (1, nodes)
-        r, jac_r = self._map(kind.residual_jacobian)(states, params)
-        mu = 2 * r * ca.repmat(sigma, r.shape[0], 1)
-        h = self._map(kind.hessian)(states, params, lam_nodes, mu) + self._map(kind.gauss_newton)(jac_r, sigma)
-        width = h.shape[0]
-        blocks = ca.diagcat(*ca.horzsplit(h, width)) if self.n_nodes > 1 else h
-        return ca.mtimes([self.selector.T, blocks, self.selector])
+    @cached_property
+    def _hessian(self) -> Buffered:
+        return Buffered(self._map(self.derivatives.hessian))
+
+    @cached_property
+    def _gauss_newton(self) -> Buffered:
+        return Buffered(self._map(self.derivatives.gauss_newton))
+
+    @cached_property
+    def _residual_index(self) -> np.ndarray:
+        """Where R's nonzeros (its own sparsity's order) lie in a node's (residuals, 3·n_joint) R."""
+        return dense_index(self.derivatives.gauss_newton.sparsity_in(0))
+
+    @cached_property
+    def _first_index(self) -> tuple[list[np.ndarray], tuple[np.ndarray, ...]]:
+        """Dense positions of g's and r's nonzeros; then, of the Jacobian's nonzeros, which are g's rows
+        and their positions in (nodes, rows, n_joint, 3), and which are r's and theirs in
+        (nodes, residuals, 3·n_joint)."""
+        values = [dense_index(self._first.fn.sparsity_out(i)) for i in range(2)]
+        sp = self._first.fn.sparsity_out(2)
+        rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
+        c, a = np.divmod(cols, N_PARTS * self.n_joint)
+        d, i = np.divmod(a, self.n_joint)
+        of_g = np.flatnonzero(rows < self.n_rows)
+        of_r = np.flatnonzero(rows >= self.n_rows)
+        at_g = ((c[of_g] * self.n_rows + rows[of_g]) * self.n_joint + i[of_g]) * N_PARTS + d[of_g]
+        n_res = sp.size1() - self.n_rows
+        at_r = (c[of_r] * n_res + rows[of_r] - self.n_rows) * N_PARTS * self.n_joint + a[of_r]
+        return values, (of_g, at_g, of_r, at_r)
+
+    def states(self, p: np.ndarray) -> np.ndarray:
+        """Z (3·n_joint, nodes) for control points ``p`` (n_ctrl, n_joint)."""
+        z = np.einsum("dcm,mi->dic", self.basis, p)
+        return z.reshape(N_PARTS * self.n_joint, self.n_nodes)
+
+    def first_order(self, p: np.ndarray) -> FirstOrder:
+        """g, r and their Jacobians in z at every node, for control points ``p`` (n_ctrl, n_joint)."""
+        fn = self._first.fn
+        g_nz, r_nz, jac_nz = self._first(np.ravel(self.states(p), order="F"), np.ravel(self.params, order="F"))
+        (g_at, r_at), (of_g, at_g, of_r, at_r) = self._first_index
+        n_res = fn.size1_out(1)
+        jac_g = np.zeros((self.n_nodes, self.n_rows, self.n_joint, N_PARTS))
+        jac_g.ravel()[at_g] = jac_nz[of_g]
+        jac_r = np.zeros((self.n_nodes, n_res, N_PARTS * self.n_joint))
+        jac_r.ravel()[at_r] = jac_nz[of_r]
+        g, r = to_dense(g_nz, fn.sparsity_out(0), g_at), to_dense(r_nz, fn.sparsity_out(1), r_at)
+        return FirstOrder(g, r, jac_g, jac_r)
+
+    def objective(self, first: FirstOrder) -> tuple[float, np.ndarray]:
+        """(Σ_c w_c ‖r_c‖², its gradient in P (n_joint, n_ctrl))."""
+        f = float(np.sum(first.r ** 2, axis=0) @ self.weights)
+        gz = 2 * self.weights[:, None] * np.einsum("cka,kc->ca", first.jac_r, first.r)  # (nodes, 3·n_joint)
+        grad = np.einsum("cdi,dcm->im", gz.reshape(self.n_nodes, N_PARTS, self.n_joint), self.basis)
+        return f, grad
+
+    def picked_rows(self, first: FirstOrder) -> np.ndarray:
+        """The rows that enter g, in g's order."""
+        return first.g.ravel(order="F")[self.picks]
+
+    def row_jacobians(self, first: FirstOrder) -> np.ndarray:
+        """(nodes, rows, n_joint, WINDOW): ∂g/∂P of every row of every node on its node's window
+        (one matrix product per node)."""
+        bw = self.window[1].transpose(1, 0, 2)  # (nodes, 3, WINDOW)
+        flat = first.jac_g.reshape(self.n_nodes, self.n_rows * self.n_joint, N_PARTS)
+        return np.matmul(flat, bw).reshape(self.n_nodes, self.n_rows, self.n_joint, WINDOW)
+
+    def add_hessian(self, out: np.ndarray, p: np.ndarray, first: FirstOrder, lam: np.ndarray, sigma: float) -> None:
+        """``out`` (n_joint, n_ctrl, n_joint, n_ctrl) += Σ_c A_cᵀ H_c A_c, for multipliers ``lam``
+        of the picked rows and objective factor ``sigma`` (σ)."""
+        lam_nodes = np.zeros(self.n_rows * self.n_nodes)
+        lam_nodes[self.picks] = lam
+        scale = sigma * self.weights  # (nodes,)
+        mu = 2 * first.r * scale
+        (nz,) = self._hessian(np.ravel(self.states(p), order="F"), np.ravel(self.params, order="F"), lam_nodes,
+                              np.ravel(mu, order="F"))
+        residual_nz = first.jac_r.reshape(self.n_nodes, -1)[:, self._residual_index]
+        (gn,) = self._gauss_newton(residual_nz.ravel())
+        index_h, index_gn = self._hessian_index
+        h = np.zeros((self.n_joint, self.n_joint, self.n_nodes, N_PARTS, N_PARTS))
+        h.ravel()[index_h] = nz
+        nodes_of_gn = np.repeat(np.arange(self.n_nodes), gn.size // self.n_nodes)
+        h.ravel()[index_gn] += 2 * scale[nodes_of_gn] * gn
+        add_window_products(out, h, self.window_products, self.window[0])
+
+    @cached_property
+    def window_products(self) -> np.ndarray:
+        """K (nodes, 3, 3, WINDOW, WINDOW): K[c, d, e, w, v] = Bw[d, c, w] · Bw[e, c, v]."""
+        bw = self.window[1]
+        return np.einsum("dcw,ecv->cdewv", bw, bw)
+
+    def _layout_index(self, sp: ca.Sparsity) -> np.ndarray:
+        """Flat positions of a mapped node Hessian's nonzeros (rows (d, i), columns (c, e, j)) in a
+        dense (n_joint i, n_joint j, nodes c, 3 d, 3 e) array."""
+        rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
+        d, i = np.divmod(rows, self.n_joint)
+        c, b = np.divmod(cols, N_PARTS * self.n_joint)
+        e, j = np.divmod(b, self.n_joint)
+        return (((i * self.n_joint + j) * self.n_nodes + c) * N_PARTS + d) * N_PARTS + e
+
+    @cached_property
+    def _hessian_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_layout_index` of the node Hessians' and of the Gauss–Newton products' nonzeros."""
+        return tuple(self._layout_index(b.fn.sparsity_out(0)) for b in (self._hessian, self._gauss_newton))
 
 
-def derivative_functions(x: ca.MX, blocks: list[NodeBlock], f_rest: ca.MX, g_rest: ca.MX) -> dict[str, ca.Function]:
-    """nlpsol's ``grad_f``, ``jac_g`` and ``hess_lag`` for g = [node rows of each block; g_rest],
-    f = Σ block efforts + f_rest; ``f_rest`` and ``g_rest`` (small graphs in x: end states,
-    control points) are differentiated by CasADi."""
-    p = ca.MX.sym("p", 0)
-    values = [b.values(x) for b in blocks]
-    f = sum((v[1] for v in values), f_rest)
-    g = ca.vertcat(*[v[0] for v in values], g_rest)
-    grad = sum((b.gradient(x) for b in blocks), ca.jacobian(f_rest, x)).T
-    jac = ca.vertcat(*[b.jacobian(x) for b in blocks], ca.jacobian(g_rest, x))
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", g.numel())
-    sizes = np.cumsum([0] + [v[0].numel() for v in values])
-    hess = ca.hessian(lam_f * f_rest + ca.dot(lam_g[int(sizes[-1]):], g_rest), x)[0]
-    for b, lo, hi in zip(blocks, sizes[:-1], sizes[1:]):
-        hess = hess + b.hessian(x, lam_g[int(lo):int(hi)], lam_f)
-    return {
-        "grad_f": ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
-                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
-    }
+def add_window_products(out: np.ndarray, h: np.ndarray, k: np.ndarray, starts: np.ndarray) -> None:
+    """``out`` (n_joint, n_ctrl, n_joint, n_ctrl) += Σ_c A_cᵀ H_c A_c with H_c = h[:, :, c] (n_joint i,
+    n_joint j, nodes, 3 d, 3 e) and A_c the basis values on node c's window (:attr:`NodeBlock.window`),
+    K = :meth:`NodeBlock.window_products`: one matrix product per group of nodes with the same window."""
+    n_joint, n_nodes = h.shape[0], h.shape[2]
+    flat = h.reshape(n_joint * n_joint, n_nodes * N_PARTS * N_PARTS)
+    for s in np.unique(starts):
+        nodes = np.flatnonzero(starts == s)
+        cols = slice(nodes[0] * N_PARTS ** 2, (nodes[-1] + 1) * N_PARTS ** 2)
+        if nodes[-1] - nodes[0] + 1 != nodes.size:  # not side by side
+            cols = (nodes[:, None] * N_PARTS ** 2 + np.arange(N_PARTS ** 2)).ravel()
+        product = flat[:, cols] @ k[nodes].reshape(-1, WINDOW * WINDOW)  # (i·j, w·v)
+        out[:, s:s + WINDOW, :, s:s + WINDOW] += product.reshape(n_joint, n_joint, WINDOW, WINDOW).transpose(0, 2, 1, 3)

@@ -113,4 +113,5 @@ def penalty_problem(problem: Problem, weight: float = 1e4) -> Problem:
             "hess_lag": ca.Function("hess_lag", [x, p, lam_f, ca.MX.sym("lam_g", 0)], [lam_f * ca.triu(hess)],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
         }
-    return Problem({"x": x, "f": f}, problem.x0, problem.lbx, problem.ubx, empty, empty, derivatives)
+    return Problem({"x": x, "f": f}, problem.x0, problem.lbx, problem.ubx, empty, empty, derivatives,
+                   keep_alive=(problem.derivatives, problem.keep_alive))

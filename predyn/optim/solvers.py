@@ -64,6 +64,8 @@ class Problem:
     lbg: np.ndarray
     ubg: np.ndarray
     derivatives: dict[str, ca.Function] | None = None  # nlpsol's grad_f, jac_g, hess_lag; None: CasADi's AD
+    # Python callbacks the derivatives call: CasADi does not keep them alive (predyn.optim.nlp_callbacks)
+    keep_alive: tuple = ()
 
 
 def infeasibility(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:

@@ -23,7 +23,8 @@ from predyn.errors import InputError
 from predyn.model.schema import Model
 from predyn.optim import terms
 from predyn.optim.bspline import basis, breakpoints, pinned_index
-from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives, derivative_functions
+from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives
+from predyn.optim.nlp_callbacks import derivative_functions
 from predyn.optim.node import REFINED_MARGIN_SHARE, NodeBuilder, Row
 from predyn.optim.plan import STRIKE_KNEE, StepPlan
 from predyn.optim.root import N_GLOBAL
