@@ -16,7 +16,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from predyn.optim.derivatives import N_PARTS, WINDOW, FirstOrder, NodeBlock, add_window_products, dense_index, to_dense
+from predyn.optim.derivatives import N_PARTS, WINDOW, Buffered, FirstOrder, NodeBlock, add_window_products, dense_index, to_dense
 
 
 class _BufferCallback(ca.Callback):
@@ -73,9 +73,10 @@ class NodeDerivatives:
         self.n_ctrl = blocks[0].n_ctrl
         self.n_joint = blocks[0].n_joint
         lam_f, lam_rest = ca.MX.sym("lam_f"), ca.MX.sym("lam_rest", g_rest.numel())
-        self.rest_first = ca.Function("rest_first", [x], [f_rest, ca.gradient(f_rest, x), g_rest, ca.jacobian(g_rest, x)])
+        self.rest_first = Buffered(ca.Function("rest_first", [x], [ca.densify(f_rest), ca.densify(ca.gradient(f_rest, x)),
+                                                                   ca.densify(g_rest), ca.jacobian(g_rest, x)]))
         hess_rest = ca.triu(ca.hessian(lam_f * f_rest + ca.dot(lam_rest, g_rest), x)[0])
-        self.rest_hessian = ca.Function("rest_hess", [x, lam_f, lam_rest], [hess_rest])
+        self.rest_hessian = Buffered(ca.Function("rest_hess", [x, lam_f, lam_rest], [hess_rest]))
         self.block_rows = np.cumsum([0] + [len(b.picks) for b in blocks])
         self.n_g = int(self.block_rows[-1]) + g_rest.numel()
         self._cached_x: np.ndarray | None = None
@@ -99,7 +100,7 @@ class NodeDerivatives:
             sources.append(base + np.ravel_multi_index((c_pick[p], r_pick[p], i, w),
                                                        (b.n_nodes, b.n_rows, b.n_joint, WINDOW)))
             base += b.n_nodes * b.n_rows * b.n_joint * WINDOW
-        rest_sp = self.rest_first.sparsity_out(3)
+        rest_sp = self.rest_first.fn.sparsity_out(3)
         r_rest, c_rest = (np.asarray(v, dtype=np.int64) for v in rest_sp.get_triplet())
         rows.append(self.block_rows[-1] + r_rest)
         cols.append(c_rest)
@@ -118,7 +119,7 @@ class NodeDerivatives:
             layout = np.broadcast_to(h.transpose(1, 3, 0, 2)[:, :, None], (b.n_joint, b.n_joint, b.n_nodes, N_PARTS, N_PARTS))
             add_window_products(total, np.ascontiguousarray(layout), np.abs(b.window_products), b.window[0])
         total = total.reshape(self.n_x, self.n_x)
-        rest_sp = self.rest_hessian.sparsity_out(0)
+        rest_sp = self.rest_hessian.fn.sparsity_out(0)
         r_rest, c_rest = (np.asarray(v, dtype=np.int64) for v in rest_sp.get_triplet())
         total[r_rest, c_rest] += 1
         rows, cols = np.nonzero(np.triu(total) > 0)
@@ -138,7 +139,7 @@ class NodeDerivatives:
     def grad_f(self, args: list[np.ndarray]) -> list[np.ndarray]:
         x = args[0]
         f_rest, grad_rest, _, _ = self.rest_first(x)
-        f, grad = float(f_rest), np.asarray(grad_rest).ravel()
+        f, grad = float(f_rest[0]), grad_rest.copy()
         for b, first in zip(self.blocks, self._first_order(x)):
             fb, gb = b.objective(first)
             f += fb
@@ -149,9 +150,9 @@ class NodeDerivatives:
         x = args[0]
         _, _, g_rest, jac_rest = self.rest_first(x)
         firsts = self._first_order(x)
-        g = np.concatenate([b.picked_rows(first) for b, first in zip(self.blocks, firsts)] + [np.asarray(g_rest).ravel()])
+        g = np.concatenate([b.picked_rows(first) for b, first in zip(self.blocks, firsts)] + [g_rest])
         values = [b.row_jacobians(first).ravel() for b, first in zip(self.blocks, firsts)]
-        values.append(np.asarray(jac_rest.nonzeros()))
+        values.append(jac_rest)
         return [g, np.concatenate(values)[self._jac_source]]
 
     def hess_lag(self, args: list[np.ndarray]) -> list[np.ndarray]:
@@ -162,8 +163,8 @@ class NodeDerivatives:
         for b, first, lo, hi in zip(self.blocks, self._first_order(x), self.block_rows[:-1], self.block_rows[1:]):
             b.add_hessian(total, p, first, lam_g[lo:hi], sigma)
         total = total.ravel()
-        rest = self.rest_hessian(x, sigma, lam_g[self.block_rows[-1]:])
-        total[self._rest_hess_flat] += np.asarray(rest.nonzeros())
+        (rest,) = self.rest_hessian(x, lam_f, lam_g[self.block_rows[-1]:])
+        total[self._rest_hess_flat] += rest
         return [total[self._hess_flat]]
 
     def functions(self) -> dict[str, ca.Function]:
