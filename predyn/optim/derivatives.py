@@ -111,6 +111,7 @@ def to_dense(nz: np.ndarray, sp: ca.Sparsity, index: np.ndarray) -> np.ndarray:
 class FirstOrder:
     """One node kind's values and first derivatives at one iterate (numpy, per node c)."""
 
+    z: np.ndarray  # (3·n_joint, nodes): the joint states
     g: np.ndarray  # (rows, nodes)
     r: np.ndarray  # (residuals, nodes)
     jac_g: np.ndarray  # (nodes, rows, n_joint, 3): ∂g/∂z, z's parts last
@@ -227,7 +228,8 @@ class NodeBlock:
     def first_order(self, p: np.ndarray) -> FirstOrder:
         """g, r and their Jacobians in z at every node, for control points ``p`` (n_ctrl, n_joint)."""
         fn = self._first.fn
-        g_nz, r_nz, jac_nz = self._first(np.ravel(self.states(p), order="F"), np.ravel(self.params, order="F"))
+        z = self.states(p)
+        g_nz, r_nz, jac_nz = self._first(np.ravel(z, order="F"), np.ravel(self.params, order="F"))
         (g_at, r_at), (of_g, at_g, of_r, at_r) = self._first_index
         n_res = fn.size1_out(1)
         jac_g = np.zeros((self.n_nodes, self.n_rows, self.n_joint, N_PARTS))
@@ -235,7 +237,7 @@ class NodeBlock:
         jac_r = np.zeros((self.n_nodes, n_res, N_PARTS * self.n_joint))
         jac_r.ravel()[at_r] = jac_nz[of_r]
         g, r = to_dense(g_nz, fn.sparsity_out(0), g_at), to_dense(r_nz, fn.sparsity_out(1), r_at)
-        return FirstOrder(g, r, jac_g, jac_r)
+        return FirstOrder(z, g, r, jac_g, jac_r)
 
     def objective(self, first: FirstOrder) -> tuple[float, np.ndarray]:
         """(Σ_c w_c ‖r_c‖², its gradient in P (n_joint, n_ctrl))."""
@@ -255,14 +257,14 @@ class NodeBlock:
         flat = first.jac_g.reshape(self.n_nodes, self.n_rows * self.n_joint, N_PARTS)
         return np.matmul(flat, bw).reshape(self.n_nodes, self.n_rows, self.n_joint, WINDOW)
 
-    def add_hessian(self, out: np.ndarray, p: np.ndarray, first: FirstOrder, lam: np.ndarray, sigma: float) -> None:
-        """``out`` (n_joint, n_ctrl, n_joint, n_ctrl) += Σ_c A_cᵀ H_c A_c, for multipliers ``lam``
-        of the picked rows and objective factor ``sigma`` (σ)."""
+    def add_hessian(self, out: np.ndarray, first: FirstOrder, lam: np.ndarray, sigma: float) -> None:
+        """``out`` (n_joint, n_ctrl, n_joint, n_ctrl) += Σ_c A_cᵀ H_c A_c at ``first``'s point, for
+        multipliers ``lam`` of the picked rows and objective factor ``sigma`` (σ)."""
         lam_nodes = np.zeros(self.n_rows * self.n_nodes)
         lam_nodes[self.picks] = lam
         scale = sigma * self.weights  # (nodes,)
         mu = 2 * first.r * scale
-        (nz,) = self._hessian(np.ravel(self.states(p), order="F"), np.ravel(self.params, order="F"), lam_nodes,
+        (nz,) = self._hessian(np.ravel(first.z, order="F"), np.ravel(self.params, order="F"), lam_nodes,
                               np.ravel(mu, order="F"))
         residual_nz = first.jac_r.reshape(self.n_nodes, -1)[:, self._residual_index]
         (gn,) = self._gauss_newton(residual_nz.ravel())

@@ -158,10 +158,9 @@ class NodeDerivatives:
     def hess_lag(self, args: list[np.ndarray]) -> list[np.ndarray]:
         x, _, lam_f, lam_g = args
         sigma = float(lam_f[0])
-        p = x.reshape(self.n_joint, self.n_ctrl).T
         total = np.zeros((self.n_joint, self.n_ctrl, self.n_joint, self.n_ctrl))
         for b, first, lo, hi in zip(self.blocks, self._first_order(x), self.block_rows[:-1], self.block_rows[1:]):
-            b.add_hessian(total, p, first, lam_g[lo:hi], sigma)
+            b.add_hessian(total, first, lam_g[lo:hi], sigma)
         total = total.ravel()
         (rest,) = self.rest_hessian(x, lam_f, lam_g[self.block_rows[-1]:])
         total[self._rest_hess_flat] += rest
