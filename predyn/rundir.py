@@ -58,6 +58,11 @@ def summary(result: StudyResult) -> dict:
         "status": result.status,
         "solver": task.solver.name,
         "solver_status": rep.status,
+        # solver.start_from = "ipopt": the IPOPT solve the solver started from (its iterations and time
+        # are part of "iterations" and "solve_time_s")
+        "solver_start": None if result.start_solve is None else {
+            "solver": "ipopt", "solver_status": result.start_solve.status,
+            "iterations": result.start_solve.iterations, "solve_time_s": result.start_solve.seconds},
         "check_ok": result.check_ok,
         "objective": effort * tr.objective_scale(),
         "objective_unit": OBJECTIVE_UNITS[task.objective.effort],

@@ -22,7 +22,8 @@ from predyn.optim.earlier import EarlierRun, fitted_start, read_earlier_run, sta
 from predyn.optim.guess import penalty_problem, rough_posture
 from predyn.optim.option_check import check_solver_options
 from predyn.optim.plan import StepPlan
-from predyn.optim.solvers import CONVERGED, Problem, SolverReport, live_line, resolve, solve, solve_casadi
+from predyn.optim.solvers import (CONVERGED, Problem, SolverReport, live_line, resolve, solve_casadi,
+                                  solve_from_start)
 from predyn.optim.transcription import Transcription
 from predyn.task.config import SolverOptions, StairTask
 
@@ -54,6 +55,7 @@ class StudyResult:
     penetration: dict
     rounds: list[SolveRound]
     started_from: dict | None = None  # the earlier run the first guess was fitted to (``--start``); None: built in
+    start_solve: SolverReport | None = None  # ``solver.start_from = "ipopt"``: IPOPT's solve the solver started from
 
     @property
     def status(self) -> str:
@@ -171,12 +173,19 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
     progress = None if quiet else live_line()
     if multipliers is not None:  # IPOPT restarts warm from the earlier solution, no limited-memory start
         report = resolve(problem, task.solver, multipliers, progress)
+        start_solve = None
     else:
-        report = solve(problem, task.solver, progress)
+        start_solve, report = solve_from_start(problem, task.solver, progress)
+        if start_solve is not None:
+            say(f"IPOPT: {start_solve.status}, {start_solve.iterations} iterations, {start_solve.seconds:.1f} s; "
+                f"{task.solver.name} from its solution: {report.status}, {report.iterations} iterations")
+            report = replace(report, iterations=start_solve.iterations + report.iterations,
+                             seconds=start_solve.seconds + report.seconds)
     tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
-    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x), rounds, started_from)
+    return StudyResult(task, model, tr, report, guess, checks, stair_penetration(tr, report.x), rounds, started_from,
+                       start_solve)
 
 
 def refine(tr: Transcription, report: SolverReport, progress=None, say: Callable[[str], None] = lambda text: None

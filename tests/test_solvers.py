@@ -139,6 +139,31 @@ def test_snopt_reports_its_own_status_and_major_iterations():
     assert not limited.converged and limited.status == "SNOPT info 32" and limited.iterations == 2
 
 
+def test_snopt_started_from_ipopt_takes_ipopts_solution_and_counts_on_from_it(monkeypatch):
+    pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
+    starts: list[tuple[str, np.ndarray, dict]] = []
+    real = solvers.solve
+
+    def recording(problem, options, progress=None):
+        starts.append((options.name, problem.x0.copy(), dict(options.options)))
+        return real(problem, options, progress)
+
+    monkeypatch.setattr(solvers, "solve", recording)
+    seen: list[int] = []
+    problem = _rosenbrock_on_a_disc()
+    start, final = solvers.solve_from_start(problem, _options(name="snopt", start_from="ipopt",
+                                                               options={"Major print level": 1}),
+                                            lambda it, f, inf: seen.append(it))
+    assert [name for name, _, _ in starts] == ["ipopt", "snopt"]
+    assert starts[0][2] == {} and starts[1][2] == {"Major print level": 1}  # SNOPT's options go to SNOPT only
+    np.testing.assert_array_equal(starts[0][1], problem.x0)
+    np.testing.assert_array_equal(starts[1][1], start.x)  # SNOPT starts where IPOPT ended
+    assert start.status == "Solve_Succeeded" and final.status == "SNOPT info 1"
+    assert seen[-1] == start.iterations + final.iterations  # one running count over both solvers
+    assert abs(final.x @ final.x - 1.5) < 1e-7
+    assert solvers.solve_from_start(problem, _options(name="snopt"))[0] is None  # the first guess: SNOPT alone
+
+
 def _chain_of_discs(n: int = 6) -> Problem:
     """Σ (x_i − 1)² with each neighbouring pair on a disc: a sparse (banded) Jacobian."""
     x = ca.MX.sym("x", n)

@@ -86,6 +86,8 @@ BAD = [
     ("start_iterations = 50", "start_iterations = -1", "solver.start_iterations", "must be at least 0, got -1"),
     ("step_time = 0.5", "step_time = -1", "motion.step_time", "must be positive"),
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
+    ('name = "ipopt"', 'name = "ipopt"\nstart_from = "ipopt"', "solver.start_from", "not for IPOPT itself"),
+    ('name = "ipopt"', 'name = "snopt"\nstart_from = "ipopt_then"', "solver.start_from", "'first_guess', 'ipopt'"),
     ("step_length = 0.254       # m, tread\n", "", "stairs.step_length", "required key is missing"),
     ("[discretization]", "[terms.teleport]\nenabled = false\n\n[discretization]", "terms", "unknown term 'teleport'"),
     ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",

@@ -18,6 +18,18 @@ from predyn.optim.solvers import Problem, Progress, SolverReport, finite_report,
 from predyn.task.config import SolverOptions
 
 
+# predyn's own SNOPT settings (a task's ``solver.options`` override them). SNOPT's defaults stopped
+# the default case after 2 major iterations at its total minor-iteration limit ("info 31": its
+# first QP alone takes ≈ 5000 minor iterations); and 686 variables afford the full-memory
+# quasi-Newton Hessian, which from IPOPT's solution converged in 21 major iterations
+# (docs/experiments.md, "SNOPT on the default case")
+SNOPT_SETTINGS = {
+    "Hessian full memory": 1,
+    "Iterations limit": 10_000_000,  # minor iterations in all: the major limit and the time limit bound the work
+    "Minor iterations limit": 20_000,  # in one QP subproblem
+}
+
+
 def _import_drake():
     """``pydrake.solvers``, or the message that says how to install it (exit code 2)."""
     try:
@@ -84,7 +96,8 @@ def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | N
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "snopt.out"  # SNOPT's own print file: where its iteration count is
         drake_opts.SetOption(drake.CommonSolverOption.kPrintFileName, str(log))
-        for key, value in options.options.items():
+        drake_opts.SetOption(solver.solver_id(), "Time limit", float(options.max_time_s))
+        for key, value in {**SNOPT_SETTINGS, **options.options}.items():
             drake_opts.SetOption(solver.solver_id(), key, value)
         start = time.perf_counter()
         result = solver.Solve(prog, problem.x0, drake_opts)

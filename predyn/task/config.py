@@ -19,6 +19,7 @@ from predyn.tomlcheck import Table, load_toml
 
 SOLVERS = ("ipopt", "sqpmethod", "snopt")
 HESSIANS = ("limited-memory", "exact")
+STARTS = ("first_guess", "ipopt")  # where the dynamic solve starts: the first guess, or IPOPT's solution from it
 # Σ τ_i² (the seed's), Σ (τ_i / τ_limit,i)² or Σ (τ_i / S_i(q, q̇))², S the strength surfaces
 EFFORTS = ("torque", "torque_over_limit", "torque_over_strength")
 RISER = (0.05, 0.30)  # m, what a person can climb step by step
@@ -88,6 +89,7 @@ class SolverOptions:
     max_time_s: float = 900.0  # s of wall time
     options: dict[str, Any] = field(default_factory=dict)  # passed to the solver as they are
     start_iterations: int = 50  # IPOPT, exact Hessian: limited-memory iterations first, then warm-started exact
+    start_from: str = "first_guess"  # "ipopt": SNOPT or sqpmethod start from IPOPT's solution of the same NLP
 
 
 @dataclass(frozen=True)
@@ -231,7 +233,11 @@ def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
         max_time_s=so.number("max_time_s", solver_defaults.max_time_s, positive=True),
         options=dict(options),
         start_iterations=so.integer("start_iterations", solver_defaults.start_iterations, low=0),
+        start_from=so.string("start_from", solver_defaults.start_from, choices=STARTS),
     )
+    if solver.start_from == "ipopt" and solver.name == "ipopt":
+        raise so.fail("'ipopt' is a start for solver.name = 'snopt' or 'sqpmethod', not for IPOPT itself",
+                      "start_from")
     so.done()
 
     di = root.table("discretization", {})
