@@ -11,24 +11,29 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from predyn.model.io import load_model
 from predyn.optim.guess import rough_posture
 from predyn.optim.plan import StepPlan
 from predyn.optim.transcription import Transcription
-from predyn.task.config import Discretization, Objective, read_task
+from predyn.study import task_model
+from predyn.task.config import Discretization, read_task
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
 H = 1e-6
 
 
-@pytest.fixture(scope="module", params=["dynamic", "kinematic"])
+HUMAN_JOINTS = Path(__file__).resolve().parents[1] / "examples" / "human_joints.toml"
+
+
+@pytest.fixture(scope="module", params=["dynamic", "kinematic", "human joints"])
 def setup(request):
-    task = read_task(EXAMPLE)
-    task = dataclasses.replace(task, discretization=Discretization(control_points=6, nodes=5, check_factor=4, double_support_nodes=2, refine=0), objective=Objective(smoothness=1e-4))
+    """Human joints: passive moments, strength surfaces as the torque limits and the effort over
+    strength, whose residuals curve in the torques (the outer part of each node Hessian)."""
+    task = read_task(HUMAN_JOINTS if request.param == "human joints" else EXAMPLE)
+    task = dataclasses.replace(task, discretization=Discretization(control_points=6, nodes=5, check_factor=4, double_support_nodes=2, refine=0), objective=dataclasses.replace(task.objective, smoothness=1e-4))
     rng = np.random.default_rng(5)
-    model = load_model()
+    model = task_model(task)
     rough = Transcription.decision_vector(rough_posture(StepPlan(model, task), 6))
-    if request.param == "dynamic":
+    if request.param != "kinematic":
         tr = Transcription(model, task, dynamic=True)
     else:  # the reference differs from the evaluation point, so the pull is not at its minimum
         tr = Transcription(model, task, dynamic=False, reference=rough + rng.normal(0, 0.05, rough.size))

@@ -110,7 +110,7 @@ def test_a_refinement_node_keeps_a_quarter_of_the_zmp_margin_inside_its_rows():
     for k, kept in ((int(np.argmin(np.abs(finer.times - ADDED))), REFINED_MARGIN_SHARE * margin),
                      (int(np.argmin(np.abs(finer.times - 0.3))), margin)):
         rows = finer.builders[finer.kinds[k]].rows
-        check = np.asarray(finer.functions[finer.kinds[k]][1](q[k], qd[k], qdd[k], finer.plan.trailing_share(finer.times[k]),
+        check = np.asarray(finer.functions[finer.kinds[k]].check(q[k], qd[k], qdd[k], finer.plan.trailing_share(finer.times[k]),
                                                               np.zeros(0))).ravel()
         at = {r.label: i for i, r in enumerate(info) if r.term == "zmp" and abs(r.time - finer.times[k]) < 1e-12}
         force = g[at["normal_force"]]  # F_z / weight

@@ -39,7 +39,7 @@ def worst(tr, kind, term, q, qd=None, qdd=None, share=0.0, labels=""):
     n = tr.model.n_dof
     qd = np.zeros(n) if qd is None else qd
     qdd = np.zeros(n) if qdd is None else qdd
-    values = np.asarray(tr.functions[kind][1](q, qd, qdd, share, np.zeros(0))).ravel()  # no external forces
+    values = np.asarray(tr.functions[kind].check(q, qd, qdd, share, np.zeros(0))).ravel()  # no external forces
     rows = tr.builders[kind].rows
     viol = [max(r.true_lower - v if np.isfinite(r.true_lower) else 0.0,
                 v - r.true_upper if np.isfinite(r.true_upper) else 0.0, 0.0)

@@ -76,7 +76,8 @@ def dense_check(tr: Transcription, x: np.ndarray) -> dict[str, TermCheck]:
     out: dict[str, TermCheck] = {}
     units: dict[str, set[str]] = {}
     per_unit: dict[tuple[str, str], TermCheck] = {}
-    for kind, (_, check_fn) in tr.functions.items():
+    for kind, functions in tr.functions.items():
+        check_fn = functions.check
         idx = [k for k, kk in enumerate(kinds) if kk == kind]
         if not idx:
             continue

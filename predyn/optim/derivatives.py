@@ -35,39 +35,72 @@ WINDOW = 4  # control points of one DOF a cubic B-spline node depends on, at mos
 class NodeKindDerivatives:
     """SX functions of one node kind, of (z (3·n_joint,), p = [share; margin_share; q_ref (n_dof,);
     load_values]): a node function of (q, q̇, q̈, share, margin_share, q_ref, load_values) → (rows g,
-    residuals r) composed with the
-    stance root, and its derivatives (built on first use)."""
+    residuals r, torques t) composed with the stance root, the residuals again as an outer function
+    φ(τ, z) of torque symbols τ (r = φ(t(z), z)), and their derivatives (built on first use)."""
 
-    def __init__(self, name: str, node: ca.Function, root: ca.Function, n_joint: int) -> None:
+    def __init__(self, name: str, node: ca.Function, outer: ca.Function, root: ca.Function, n_joint: int) -> None:
         self.name = name
         self.z = ca.SX.sym("z", N_PARTS * n_joint)
         n_ref = node.size1_in(5)
         self.p = ca.SX.sym("p", 2 + n_ref + node.size1_in(6))
         q, qd, qdd = root(self.z[:n_joint], self.z[n_joint:2 * n_joint], self.z[2 * n_joint:])
+        params = (self.p[0], self.p[1], self.p[2:2 + n_ref], self.p[2 + n_ref:])
         # the stance root and the node share subexpressions once composed: merge them
-        self.g, self.r = ca.cse(node(q, qd, qdd, self.p[0], self.p[1], self.p[2:2 + n_ref], self.p[2 + n_ref:]))
+        self.g, self.r, self.t = ca.cse(node(q, qd, qdd, *params))
+        self.tau = ca.SX.sym("tau", self.t.numel())
+        self.phi = outer(self.tau, q, qd, qdd, *params)
         self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, ca.sumsqr(self.r)])  # → (g (rows,), f)
 
     @cached_property
+    def outer(self) -> ca.Function:
+        """(τ, z, p, μ (residuals,)) → (c = ∂(μᵀφ)/∂τ (torques,), Φ = ∇²_(τ, z) μᵀφ ((torques + 3·n_joint)
+        square)): the residuals' own curvature, outside the inverse dynamics."""
+        mu = ca.SX.sym("mu", self.r.numel())
+        hess, grad = ca.hessian(ca.dot(mu, self.phi), ca.vertcat(self.tau, self.z))
+        return ca.Function(f"{self.name}_outer", [self.tau, self.z, self.p, mu], [grad[:self.tau.numel()], hess])
+
+    @cached_property
+    def curved_in_torques(self) -> bool:
+        """Whether Φ has entries in τ's rows: the node Hessian then needs ∂t/∂z (:attr:`first`)."""
+        n_t = self.tau.numel()
+        rows, _ = self.outer.sparsity_out(1).get_triplet()
+        return any(r < n_t for r in rows)
+
+    @cached_property
     def first(self) -> ca.Function:
-        """→ (g (rows,), r (residuals,), ∂[g; r]/∂z ((rows + residuals) × 3·n_joint)), differentiated once."""
-        jac = ca.jacobian(ca.vertcat(self.g, self.r), self.z)
-        return ca.Function(f"{self.name}_first", [self.z, self.p], [self.g, self.r, jac])
+        """→ (g (rows,), r (residuals,), t (torques,), ∂[g; r; t′]/∂z), differentiated once; t′ is t
+        where the residuals curve in the torques (:attr:`curved_in_torques`), else empty."""
+        inner = self.t if self.curved_in_torques else ca.SX(0, 1)
+        jac = ca.jacobian(ca.vertcat(self.g, self.r, inner), self.z)
+        return ca.Function(f"{self.name}_first", [self.z, self.p], [self.g, self.r, self.t, jac])
 
     @cached_property
     def gauss_newton(self) -> ca.Function:
         """R (residuals × 3·n_joint, ∂r/∂z's sparsity) → RᵀR: a sparse product (MX, not expanded)."""
-        residual_rows = ca.DM(self.first.sparsity_out(2), 1)[self.g.numel():, :].sparsity()
+        n_g, n_r = self.g.numel(), self.r.numel()
+        residual_rows = ca.DM(self.first.sparsity_out(3), 1)[n_g:n_g + n_r, :].sparsity()
         jac = ca.MX.sym("R", residual_rows)
         return ca.Function(f"{self.name}_gn", [jac], [ca.mtimes(jac.T, jac)])
 
     @cached_property
     def hessian(self) -> ca.Function:
-        """(z, p, λ (rows,), μ (residuals,)) → ∇²_z (μᵀ r + λᵀ g) (3·n_joint square)."""
+        """(z, p, λ (rows,), c (torques,)) → ∇²_z (cᵀ t + λᵀ g) (3·n_joint square): the inverse
+        dynamics' curvature, weighted by the rows' multipliers and the residuals' seeds c."""
         lam = ca.SX.sym("lam", self.g.numel())
-        mu = ca.SX.sym("mu", self.r.numel())
-        hess = ca.hessian(ca.dot(mu, self.r) + ca.dot(lam, self.g), self.z)[0]
-        return ca.Function(f"{self.name}_hess", [self.z, self.p, lam, mu], [hess])
+        seeds = ca.SX.sym("c", self.t.numel())
+        hess = ca.hessian(ca.dot(seeds, self.t) + ca.dot(lam, self.g), self.z)[0]
+        return ca.Function(f"{self.name}_hess", [self.z, self.p, lam, seeds], [hess])
+
+    def hessian_pattern(self) -> np.ndarray:
+        """(3·n_joint, 3·n_joint) 0/1: where a node's Hessian in z can be nonzero — the inverse
+        dynamics' part, the Gauss–Newton product RᵀR and the outer part MᵀΦM, M = [∂t/∂z; I]."""
+        n_g, n_r = self.g.numel(), self.r.numel()
+        jac = pattern(self.first.sparsity_out(3))
+        jr, jt = jac[n_g:n_g + n_r], jac[n_g + n_r:]
+        m = np.vstack([jt if self.curved_in_torques else np.zeros((self.tau.numel(), self.z.numel())),
+                       np.eye(self.z.numel())])
+        total = pattern(self.hessian.sparsity_out(0)) + jr.T @ jr + m.T @ pattern(self.outer.sparsity_out(1)) @ m
+        return (total > 0).astype(float)
 
 
 class Buffered:
@@ -109,6 +142,11 @@ def to_dense(nz: np.ndarray, sp: ca.Sparsity, index: np.ndarray) -> np.ndarray:
     return out.reshape(sp.size1(), sp.size2())
 
 
+def pattern(sp: ca.Sparsity) -> np.ndarray:
+    """A dense (rows, cols) array: 1 at ``sp``'s structural nonzeros, else 0."""
+    return to_dense(np.ones(sp.nnz()), sp, dense_index(sp))
+
+
 @dataclass
 class FirstOrder:
     """One node kind's values and first derivatives at one iterate (numpy, per node c)."""
@@ -116,8 +154,10 @@ class FirstOrder:
     z: np.ndarray  # (3·n_joint, nodes): the joint states
     g: np.ndarray  # (rows, nodes)
     r: np.ndarray  # (residuals, nodes)
+    t: np.ndarray  # (torques, nodes): what the residuals are an outer function of
     jac_g: np.ndarray  # (nodes, rows, n_joint, 3): ∂g/∂z, z's parts last
     jac_r: np.ndarray  # (nodes, residuals, 3·n_joint): R = ∂r/∂z
+    jac_t: np.ndarray  # (nodes, torques, 3·n_joint) where the residuals curve in the torques, else (nodes, 0, ·)
 
 
 @dataclass
@@ -197,6 +237,10 @@ class NodeBlock:
         return Buffered(self._map(self.derivatives.hessian))
 
     @cached_property
+    def _outer(self) -> Buffered:
+        return Buffered(self._map(self.derivatives.outer))
+
+    @cached_property
     def _gauss_newton(self) -> Buffered:
         return Buffered(self._map(self.derivatives.gauss_newton))
 
@@ -207,20 +251,23 @@ class NodeBlock:
 
     @cached_property
     def _first_index(self) -> tuple[list[np.ndarray], tuple[np.ndarray, ...]]:
-        """Dense positions of g's and r's nonzeros; then, of the Jacobian's nonzeros, which are g's rows
-        and their positions in (nodes, rows, n_joint, 3), and which are r's and theirs in
-        (nodes, residuals, 3·n_joint)."""
-        values = [dense_index(self._first.fn.sparsity_out(i)) for i in range(2)]
-        sp = self._first.fn.sparsity_out(2)
+        """Dense positions of g's, r's and t's nonzeros; then, of the Jacobian's nonzeros, which are
+        g's rows and their positions in (nodes, rows, n_joint, 3), which are r's and theirs in
+        (nodes, residuals, 3·n_joint), and which are t's and theirs in (nodes, torques′, 3·n_joint)."""
+        values = [dense_index(self._first.fn.sparsity_out(i)) for i in range(3)]
+        sp = self._first.fn.sparsity_out(3)
         rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
         c, a = np.divmod(cols, N_PARTS * self.n_joint)
         d, i = np.divmod(a, self.n_joint)
+        n_res = self._first.fn.size1_out(1)
+        n_t = sp.size1() - self.n_rows - n_res
         of_g = np.flatnonzero(rows < self.n_rows)
-        of_r = np.flatnonzero(rows >= self.n_rows)
         at_g = ((c[of_g] * self.n_rows + rows[of_g]) * self.n_joint + i[of_g]) * N_PARTS + d[of_g]
-        n_res = sp.size1() - self.n_rows
-        at_r = (c[of_r] * n_res + rows[of_r] - self.n_rows) * N_PARTS * self.n_joint + a[of_r]
-        return values, (of_g, at_g, of_r, at_r)
+        split = []
+        for first_row, count in ((self.n_rows, n_res), (self.n_rows + n_res, n_t)):
+            of = np.flatnonzero((rows >= first_row) & (rows < first_row + count))
+            split += [of, (c[of] * count + rows[of] - first_row) * N_PARTS * self.n_joint + a[of]]
+        return values, (of_g, at_g, *split)
 
     def states(self, p: np.ndarray) -> np.ndarray:
         """Z (3·n_joint, nodes) for control points ``p`` (n_ctrl, n_joint)."""
@@ -228,18 +275,21 @@ class NodeBlock:
         return z.reshape(N_PARTS * self.n_joint, self.n_nodes)
 
     def first_order(self, p: np.ndarray) -> FirstOrder:
-        """g, r and their Jacobians in z at every node, for control points ``p`` (n_ctrl, n_joint)."""
+        """g, r, t and their Jacobians in z at every node, for control points ``p`` (n_ctrl, n_joint)."""
         fn = self._first.fn
         z = self.states(p)
-        g_nz, r_nz, jac_nz = self._first(np.ravel(z, order="F"), np.ravel(self.params, order="F"))
-        (g_at, r_at), (of_g, at_g, of_r, at_r) = self._first_index
+        g_nz, r_nz, t_nz, jac_nz = self._first(np.ravel(z, order="F"), np.ravel(self.params, order="F"))
+        (g_at, r_at, t_at), (of_g, at_g, of_r, at_r, of_t, at_t) = self._first_index
         n_res = fn.size1_out(1)
+        n_t = fn.size1_out(3) - self.n_rows - n_res
         jac_g = np.zeros((self.n_nodes, self.n_rows, self.n_joint, N_PARTS))
         jac_g.ravel()[at_g] = jac_nz[of_g]
         jac_r = np.zeros((self.n_nodes, n_res, N_PARTS * self.n_joint))
         jac_r.ravel()[at_r] = jac_nz[of_r]
+        jac_t = np.zeros((self.n_nodes, n_t, N_PARTS * self.n_joint))
+        jac_t.ravel()[at_t] = jac_nz[of_t]
         g, r = to_dense(g_nz, fn.sparsity_out(0), g_at), to_dense(r_nz, fn.sparsity_out(1), r_at)
-        return FirstOrder(z, g, r, jac_g, jac_r)
+        return FirstOrder(z, g, r, to_dense(t_nz, fn.sparsity_out(2), t_at), jac_g, jac_r, jac_t)
 
     def objective(self, first: FirstOrder) -> tuple[float, np.ndarray]:
         """(Σ_c w_c ‖r_c‖², its gradient in P (n_joint, n_ctrl))."""
@@ -261,13 +311,19 @@ class NodeBlock:
 
     def add_hessian(self, out: np.ndarray, first: FirstOrder, lam: np.ndarray, sigma: float) -> None:
         """``out`` (n_joint, n_ctrl, n_joint, n_ctrl) += Σ_c A_cᵀ H_c A_c at ``first``'s point, for
-        multipliers ``lam`` of the picked rows and objective factor ``sigma`` (σ)."""
+        multipliers ``lam`` of the picked rows and objective factor ``sigma`` (σ).
+
+        H_c = 2σw RᵀR + ∇²_z(cᵀt + λᵀg) + MᵀΦM: with μ = 2σw r, the residuals' outer function gives
+        the seeds c = ∂(μᵀφ)/∂τ and its own curvature Φ (:attr:`NodeKindDerivatives.outer`), both as
+        numbers, so the inverse dynamics are differentiated twice once, with constant seeds."""
         lam_nodes = np.zeros(self.n_rows * self.n_nodes)
         lam_nodes[self.picks] = lam
         scale = sigma * self.weights  # (nodes,)
         mu = 2 * first.r * scale
-        (nz,) = self._hessian(np.ravel(first.z, order="F"), np.ravel(self.params, order="F"), lam_nodes,
-                              np.ravel(mu, order="F"))
+        z, params = np.ravel(first.z, order="F"), np.ravel(self.params, order="F")
+        seeds_nz, outer_nz = self._outer(np.ravel(first.t, order="F"), z, params, np.ravel(mu, order="F"))
+        seeds = to_dense(seeds_nz, self._outer.fn.sparsity_out(0), self._seed_index)
+        (nz,) = self._hessian(z, params, lam_nodes, np.ravel(seeds, order="F"))
         residual_nz = first.jac_r.reshape(self.n_nodes, -1)[:, self._residual_index]
         (gn,) = self._gauss_newton(residual_nz.ravel())
         index_h, index_gn = self._hessian_index
@@ -275,7 +331,37 @@ class NodeBlock:
         h.ravel()[index_h] = nz
         nodes_of_gn = np.repeat(np.arange(self.n_nodes), gn.size // self.n_nodes)
         h.ravel()[index_gn] += 2 * scale[nodes_of_gn] * gn
+        if outer_nz.size:
+            h += self._outer_curvature(outer_nz, first.jac_t)
         add_window_products(out, h, self.window_products, self.window[0])
+
+    @cached_property
+    def _seed_index(self) -> np.ndarray:
+        return dense_index(self._outer.fn.sparsity_out(0))
+
+    @cached_property
+    def _outer_index(self) -> np.ndarray:
+        """Flat positions of the mapped Φ's nonzeros (rows a, columns (c, b)) in (nodes c, a, b)."""
+        sp = self._outer.fn.sparsity_out(1)
+        rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
+        c, b = np.divmod(cols, sp.size1())
+        return (c * sp.size1() + rows) * sp.size1() + b
+
+    def _outer_curvature(self, outer_nz: np.ndarray, jac_t: np.ndarray) -> np.ndarray:
+        """MᵀΦM per node, M = [∂t/∂z; I], in the (n_joint i, n_joint j, nodes, 3 d, 3 e) layout of
+        :meth:`add_hessian`."""
+        size = self._outer.fn.sparsity_out(1).size1()
+        phi = np.zeros(self.n_nodes * size * size)
+        phi[self._outer_index] = outer_nz
+        phi = phi.reshape(self.n_nodes, size, size)
+        n_t = size - N_PARTS * self.n_joint
+        curv = phi[:, n_t:, n_t:].copy()
+        if jac_t.shape[1]:  # the residuals curve in the torques
+            cross = np.matmul(jac_t.transpose(0, 2, 1), phi[:, :n_t, n_t:])
+            curv += cross + cross.transpose(0, 2, 1)
+            curv += np.matmul(jac_t.transpose(0, 2, 1), np.matmul(phi[:, :n_t, :n_t], jac_t))
+        parts = curv.reshape(self.n_nodes, N_PARTS, self.n_joint, N_PARTS, self.n_joint)
+        return parts.transpose(2, 4, 0, 1, 3)
 
     @cached_property
     def window_products(self) -> np.ndarray:

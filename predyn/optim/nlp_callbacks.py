@@ -16,7 +16,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from predyn.optim.derivatives import N_PARTS, WINDOW, Buffered, FirstOrder, NodeBlock, add_window_products, dense_index, to_dense
+from predyn.optim.derivatives import N_PARTS, WINDOW, Buffered, FirstOrder, NodeBlock, add_window_products, pattern
 
 
 class _BufferCallback(ca.Callback):
@@ -59,11 +59,6 @@ class _BufferCallback(ca.Callback):
         return 0
 
 
-def _pattern(sp: ca.Sparsity) -> np.ndarray:
-    """A dense (rows, cols) array: 1 at ``sp``'s structural nonzeros, else 0."""
-    return to_dense(np.ones(sp.nnz()), sp, dense_index(sp))
-
-
 class NodeDerivatives:
     """Values and exact derivatives of the NLP over its node blocks, cached for the last x."""
 
@@ -89,10 +84,10 @@ class NodeDerivatives:
         """jac_g's sparsity and, for each nonzero, its place in [picked jacobians of each block; rest nonzeros]."""
         rows, cols, sources, base = [], [], [], 0
         for b, offset in zip(self.blocks, self.block_rows):
-            pattern = _pattern(b.derivatives.first.sparsity_out(2))[:b.n_rows].reshape(b.n_rows, N_PARTS, b.n_joint)
+            rows_pattern = pattern(b.derivatives.first.sparsity_out(3))[:b.n_rows].reshape(b.n_rows, N_PARTS, b.n_joint)
             starts, bw = b.window
             c_pick, r_pick = np.divmod(np.asarray(b.picks), b.n_rows)
-            structure = np.einsum("pdi,dpw->piw", pattern[r_pick], np.abs(bw[:, c_pick])) > 0
+            structure = np.einsum("pdi,dpw->piw", rows_pattern[r_pick], np.abs(bw[:, c_pick])) > 0
             p, i, w = np.nonzero(structure)
             rows.append(offset + p)
             cols.append(i * self.n_ctrl + starts[c_pick[p]] + w)
@@ -113,9 +108,7 @@ class NodeDerivatives:
         """hess_lag's (upper triangular) sparsity, and its nonzeros' flat positions in the (n_x, n_x) sum."""
         total = np.zeros((self.n_joint, self.n_ctrl, self.n_joint, self.n_ctrl))
         for b in self.blocks:
-            h = _pattern(b.derivatives.hessian.sparsity_out(0))
-            jr = _pattern(b.derivatives.first.sparsity_out(2))[b.n_rows:]
-            h = (h + jr.T @ jr > 0).astype(float).reshape(N_PARTS, b.n_joint, N_PARTS, b.n_joint)
+            h = b.derivatives.hessian_pattern().reshape(N_PARTS, b.n_joint, N_PARTS, b.n_joint)
             layout = np.broadcast_to(h.transpose(1, 3, 0, 2)[:, :, None], (b.n_joint, b.n_joint, b.n_nodes, N_PARTS, N_PARTS))
             add_window_products(total, np.ascontiguousarray(layout), np.abs(b.window_products), b.window[0])
         total = total.reshape(self.n_x, self.n_x)

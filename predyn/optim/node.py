@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -61,6 +61,14 @@ class Row:
     refined_upper: float = np.inf
 
 
+class NodeFunctions(NamedTuple):
+    """One node kind's functions (:meth:`NodeBuilder.function`)."""
+
+    nlp: ca.Function  # (q, qd, qdd, share, margin_share, q_ref, load_values) → (g, r, t)
+    outer: ca.Function  # (t, q, qd, qdd, share, margin_share, q_ref, load_values) → r
+    check: ca.Function  # (q, qd, qdd, share, load_values) → rows in their own units
+
+
 @dataclass
 class FootLoad:
     """The ground's push on one foot: share of the total, reference offset d_k, tread height."""
@@ -99,7 +107,11 @@ class NodeBuilder:
         self.load_values = ca.SX.sym("load_values", self.n_load_values)
         self.external: list[ExternalLoad] = []  # forces on the body other than the ground's (world axes)
         self.grip: GripSplit | None = None  # a box in both hands: how its load is shared between them
-        self.residuals: ca.SX = ca.SX(0, 1)  # the objective integrand is their sum of squares
+        # the objective integrand is the residuals' sum of squares. Terms write them with
+        # ``torque_symbols`` standing for :attr:`torques`: a residual is then a small outer function
+        # of the torques, and its curvature splits off the inverse dynamics' (predyn.optim.derivatives)
+        self.residuals: ca.SX = ca.SX(0, 1)
+        self.torque_symbols = ca.SX.sym("tau", n)
         self.symmetric = "symmetry" in self.enabled  # rows that repeat others through symmetry stay out
 
     # -- kinematics -------------------------------------------------------------------
@@ -211,16 +223,24 @@ class NodeBuilder:
         self.nlp_exprs.append(expr / scale)
         self.check_exprs.append(expr if check is None else check)
 
-    def function(self, name: str) -> tuple[ca.Function, ca.Function]:
+    def function(self, name: str) -> NodeFunctions:
         """(nlp function: q, qd, qdd, share, margin_share, q_ref, load_values → rows g, objective
-        residuals r (integrand ‖r‖²), its parameters in the order of a node's p; check function:
-        q, qd, qdd, share, load_values → rows). Common subexpressions are merged (``ca.cse``): the
-        torques and the ground reaction repeat the same inverse dynamics, which halves every
-        derivative built from these."""
+        residuals r (integrand ‖r‖²), the torques t the residuals are written in (those of
+        :attr:`torques` they use; 0 × 1 where none), its parameters in the order of a node's p; outer function: t, then the same
+        inputs → r, the residuals as written, with t a symbol; check function: q, qd, qdd, share,
+        load_values → rows). Common subexpressions are merged (``ca.cse``): the torques and the
+        ground reaction repeat the same inverse dynamics, which halves every derivative built
+        from these."""
         state, names = [self.q, self.qd, self.qdd, self.share], ["q", "qd", "qdd", "share"]
-        rows, residuals = ca.cse([ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1), self.residuals])
-        nlp = ca.Function(name, state + [self.margin_share, self.reference, self.load_values], [rows, residuals],
-                          names + ["margin_share", "q_ref", "load_values"], ["g", "r"])
+        params, param_names = [self.margin_share, self.reference, self.load_values], ["margin_share", "q_ref", "load_values"]
+        used = [i for i, u in enumerate(ca.which_depends(self.residuals, self.torque_symbols, 1, False)) if u] \
+            if self.residuals.numel() else []  # the torques the residuals are written in
+        inner, symbols = self.torques[used], self.torque_symbols[used]
+        residuals = ca.substitute(self.residuals, symbols, inner) if used else self.residuals
+        rows, residuals, inner = ca.cse([ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1), residuals, inner])
+        nlp = ca.Function(name, state + params, [rows, residuals, inner], names + param_names, ["g", "r", "t"])
+        outer = ca.Function(name + "_outer", [symbols] + state + params, [self.residuals], ["t"] + names + param_names,
+                            ["r"])
         check_rows = ca.cse(ca.vertcat(*self.check_exprs) if self.check_exprs else ca.SX(0, 1))
         check = ca.Function(name + "_check", state + [self.load_values], [check_rows], names + ["load_values"], ["g"])
-        return nlp, check
+        return NodeFunctions(nlp, outer, check)

@@ -25,7 +25,7 @@ from predyn.optim import terms
 from predyn.optim.bspline import basis, breakpoints, pinned_index
 from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives
 from predyn.optim.nlp_callbacks import derivative_functions
-from predyn.optim.node import REFINED_MARGIN_SHARE, NodeBuilder, Row
+from predyn.optim.node import REFINED_MARGIN_SHARE, NodeBuilder, NodeFunctions, Row
 from predyn.optim.plan import STRIKE_KNEE, StepPlan
 from predyn.optim.root import N_GLOBAL
 from predyn.optim.terms.linear import arm_corridor, control_point_bounds, coupling_rows, mirror_matrix, step_advance
@@ -198,15 +198,15 @@ class Transcription:
         return np.vstack([shares, margins, ref, self.load_values(self.times)])
 
     @cached_property
-    def functions(self) -> dict[str, tuple[ca.Function, ca.Function]]:
-        """Per node kind: (NLP function, check function) of (q, q̇, q̈, share)."""
+    def functions(self) -> dict[str, NodeFunctions]:
+        """Per node kind: its NLP, outer-residual and check functions (:meth:`NodeBuilder.function`)."""
         return {k: b.function(f"node_{k}") for k, b in self.builders.items()}
 
     @cached_property
     def node_derivatives(self) -> dict[str, NodeKindDerivatives]:
         """Per node kind: its NLP function through the stance root, of the joint state z = (j, j̇, j̈)."""
         root = self.plan.root.function
-        return {k: NodeKindDerivatives(f"node_{k}", fn, root, self.n_joint) for k, (fn, _) in self.functions.items()}
+        return {k: NodeKindDerivatives(f"node_{k}", fn.nlp, fn.outer, root, self.n_joint) for k, fn in self.functions.items()}
 
     @cached_property
     def reaction_functions(self) -> dict[str, ca.Function]:

@@ -83,8 +83,9 @@ def directional_strength(tau: ca.SX, positive: ca.SX, negative: ca.SX) -> ca.SX:
 def add_effort(b: NodeBuilder, plan: StepPlan, effort: str) -> None:
     """Objective integrand: Σ over actuated joints of (w_i τ_i / τ_ref)², w of :func:`effort_weights`;
     with ``"torque_over_strength"``, a DOF with strength surfaces divides its τ_i by its strength at
-    the node's angle and speed in τ_i's direction instead of by its constant limit."""
-    tau = b.torques
+    the node's angle and speed in τ_i's direction instead of by its constant limit. The residuals
+    are written in the node's torque symbols (:attr:`~predyn.optim.node.NodeBuilder.torque_symbols`)."""
+    tau = b.torque_symbols
     ref = torque_scale(plan)
     actuated = [i for i, d in enumerate(plan.model.dofs) if d.actuated]
     residuals = [w * tau[i] / ref for i, w in zip(actuated, effort_weights(plan, effort))]
