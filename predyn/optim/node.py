@@ -226,16 +226,17 @@ class NodeBuilder:
     def function(self, name: str) -> NodeFunctions:
         """(nlp function: q, qd, qdd, share, margin_share, q_ref, load_values → rows g, objective
         residuals r (integrand ‖r‖²), the torques t the residuals are written in (those of
-        :attr:`torques` they use; 0 × 1 where none), its parameters in the order of a node's p; outer function: t, then the same
-        inputs → r, the residuals as written, with t a symbol; check function: q, qd, qdd, share,
-        load_values → rows). Common subexpressions are merged (``ca.cse``): the torques and the
-        ground reaction repeat the same inverse dynamics, which halves every derivative built
-        from these."""
+        :attr:`torques` they use; 0 × 1 where none), its parameters in the order of a node's p;
+        outer function: t, then the same inputs → r, the residuals as written, with t a symbol;
+        check function: q, qd, qdd, share, load_values → rows). Common subexpressions are merged
+        (``ca.cse``): the torques and the ground reaction repeat the same inverse dynamics, which
+        halves every derivative built from these."""
         state, names = [self.q, self.qd, self.qdd, self.share], ["q", "qd", "qdd", "share"]
         params, param_names = [self.margin_share, self.reference, self.load_values], ["margin_share", "q_ref", "load_values"]
         used = [i for i, u in enumerate(ca.which_depends(self.residuals, self.torque_symbols, 1, False)) if u] \
             if self.residuals.numel() else []  # the torques the residuals are written in
-        inner, symbols = self.torques[used], self.torque_symbols[used]
+        inner = self.torques[used] if used else ca.SX(0, 1)  # the kinematic problem builds no dynamics
+        symbols = self.torque_symbols[used]
         residuals = ca.substitute(self.residuals, symbols, inner) if used else self.residuals
         rows, residuals, inner = ca.cse([ca.vertcat(*self.nlp_exprs) if self.nlp_exprs else ca.SX(0, 1), residuals, inner])
         nlp = ca.Function(name, state + params, [rows, residuals, inner], names + param_names, ["g", "r", "t"])
