@@ -54,7 +54,8 @@ def test_torque_over_strength_divides_a_surfaced_torque_by_its_strength_at_that_
     angle and speed for a DOF with surfaces, its larger constant limit for the others."""
     tr = transcription(0.0, "torque_over_strength")
     b, model = tr.builders["ss"], tr.model
-    fn = ca.Function("r", [b.q, b.qd, b.qdd], [b.residuals, b.torques])
+    residuals = ca.substitute(b.residuals, b.torque_symbols, b.torques)  # written in the torque symbols
+    fn = ca.Function("r", [b.q, b.qd, b.qdd], [residuals, b.torques])
     rng = np.random.default_rng(11)
     q, qd, qdd = 0.3 * rng.standard_normal(model.n_dof), rng.standard_normal(model.n_dof), 8 * rng.standard_normal(model.n_dof)
     r, tau = (np.asarray(v).ravel() for v in fn(q, qd, qdd))
