@@ -18,11 +18,12 @@ from predyn.optim.solvers import Problem, Progress, SolverReport, finite_report,
 from predyn.task.config import SolverOptions
 
 
-# predyn's own SNOPT settings (a task's ``solver.options`` override them). SNOPT's defaults stopped
-# the default case after 2 major iterations at its total minor-iteration limit ("info 31": its
-# first QP alone takes ≈ 5000 minor iterations); and 686 variables afford the full-memory
-# quasi-Newton Hessian, which from IPOPT's solution converged in 21 major iterations
-# (docs/experiments.md, "SNOPT on the default case")
+# predyn's own SNOPT settings (a task's ``solver.options`` override them). From the first guess,
+# SNOPT's defaults stopped the reduced default case after 2 major iterations at its total
+# minor-iteration limit ("info 31": its first QP alone took ≈ 5000 minor iterations); and 686
+# variables afford the full-memory quasi-Newton Hessian, with which SNOPT converged from IPOPT's
+# solution of the full-size default in 21 major iterations (docs/experiments.md, "SNOPT on the
+# default case")
 SNOPT_SETTINGS = {
     "Hessian full memory": 1,
     "Iterations limit": 10_000_000,  # minor iterations in all: the major limit and the time limit bound the work
