@@ -259,8 +259,7 @@ class NodeBlock:
         rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
         c, a = np.divmod(cols, N_PARTS * self.n_joint)
         d, i = np.divmod(a, self.n_joint)
-        n_res = self._first.fn.size1_out(1)
-        n_t = sp.size1() - self.n_rows - n_res
+        n_res, n_t = self._first.fn.size1_out(1), self._jacobian_torque_rows
         of_g = np.flatnonzero(rows < self.n_rows)
         at_g = ((c[of_g] * self.n_rows + rows[of_g]) * self.n_joint + i[of_g]) * N_PARTS + d[of_g]
         split = []
@@ -274,6 +273,12 @@ class NodeBlock:
         z = np.einsum("dcm,mi->dic", self.basis, p)
         return z.reshape(N_PARTS * self.n_joint, self.n_nodes)
 
+    @cached_property
+    def _jacobian_torque_rows(self) -> int:
+        """Rows of t′ in the first derivatives' Jacobian (:attr:`NodeKindDerivatives.first`)."""
+        fn = self._first.fn
+        return fn.size1_out(3) - self.n_rows - fn.size1_out(1)
+
     def first_order(self, p: np.ndarray) -> FirstOrder:
         """g, r, t and their Jacobians in z at every node, for control points ``p`` (n_ctrl, n_joint)."""
         fn = self._first.fn
@@ -281,12 +286,11 @@ class NodeBlock:
         g_nz, r_nz, t_nz, jac_nz = self._first(np.ravel(z, order="F"), np.ravel(self.params, order="F"))
         (g_at, r_at, t_at), (of_g, at_g, of_r, at_r, of_t, at_t) = self._first_index
         n_res = fn.size1_out(1)
-        n_t = fn.size1_out(3) - self.n_rows - n_res
         jac_g = np.zeros((self.n_nodes, self.n_rows, self.n_joint, N_PARTS))
         jac_g.ravel()[at_g] = jac_nz[of_g]
         jac_r = np.zeros((self.n_nodes, n_res, N_PARTS * self.n_joint))
         jac_r.ravel()[at_r] = jac_nz[of_r]
-        jac_t = np.zeros((self.n_nodes, n_t, N_PARTS * self.n_joint))
+        jac_t = np.zeros((self.n_nodes, self._jacobian_torque_rows, N_PARTS * self.n_joint))
         jac_t.ravel()[at_t] = jac_nz[of_t]
         g, r = to_dense(g_nz, fn.sparsity_out(0), g_at), to_dense(r_nz, fn.sparsity_out(1), r_at)
         return FirstOrder(z, g, r, to_dense(t_nz, fn.sparsity_out(2), t_at), jac_g, jac_r, jac_t)
