@@ -171,16 +171,13 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
         tr, problem, guess, started_from, multipliers = _fitted_first_guess(earlier, model, task, say)
     problem.x0 = np.clip(guess.x, problem.lbx, problem.ubx)
     progress = None if quiet else live_line()
-    if multipliers is not None:  # IPOPT restarts warm from the earlier solution, no limited-memory start
-        report = resolve(problem, task.solver, multipliers, progress)
-        start_solve = None
-    else:
-        start_solve, report = solve_from_start(problem, task.solver, progress)
-        if start_solve is not None:
-            say(f"IPOPT: {start_solve.status}, {start_solve.iterations} iterations, {start_solve.seconds:.1f} s; "
-                f"{task.solver.name} from its solution: {report.status}, {report.iterations} iterations")
-            report = replace(report, iterations=start_solve.iterations + report.iterations,
-                             seconds=start_solve.seconds + report.seconds)
+    # with an earlier run's multipliers IPOPT restarts warm from its solution, no limited-memory start
+    start_solve, report = solve_from_start(problem, task.solver, progress, multipliers)
+    if start_solve is not None:
+        say(f"IPOPT: {start_solve.status}, {start_solve.iterations} iterations, {start_solve.seconds:.1f} s; "
+            f"{task.solver.name} from its solution: {report.status}, {report.iterations} iterations")
+        report = replace(report, iterations=start_solve.iterations + report.iterations,
+                         seconds=start_solve.seconds + report.seconds)
     tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line

@@ -26,7 +26,8 @@ EXPORTS = ("coordinates.mot", "torques.sto", "motion.bvh")
 
 
 def fake_run(path: Path, model, rng, samples: int = 21) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A small run directory (DESIGN §5 files) of a smooth made-up motion; (time, q, τ)."""
+    """A small run directory (DESIGN §5 files) of a smooth made-up motion, with passive moments;
+    (time, q, τ + τ_passive: the net joint moments)."""
     path.mkdir(parents=True)
     time = np.linspace(0.0, 0.2, samples)
     lo = np.array([max(d.lower, -1.2) for d in model.dofs])
@@ -35,9 +36,10 @@ def fake_run(path: Path, model, rng, samples: int = 21) -> tuple[np.ndarray, np.
     q = (lo + hi) / 2 + (hi - lo) / 2 * 0.9 * np.sin(2 * np.pi * time[:, None] / 0.2 + phase)
     q[:, :3] = np.column_stack([0.3 + 1.2 * time, 0.02 * np.sin(10 * time), 0.9 + 0.05 * time])
     tau = rng.uniform(-200, 200, q.shape)
+    passive = rng.uniform(-20, 20, q.shape)
     names = ["time", *model.dof_names]
     for name, values in (("motion.csv", q), ("velocities.csv", 0 * q), ("accelerations.csv", 0 * q),
-                         ("torques.csv", tau)):
+                         ("torques.csv", tau), ("passive_torques.csv", passive)):
         write_atomic(path / name, table_text(names, np.column_stack([time, values])))
     write_atomic(path / "contacts.csv", table_text(CONTACT_COLUMNS, []))
     write_atomic(path / "model.urdf", to_urdf(model))
@@ -45,7 +47,7 @@ def fake_run(path: Path, model, rng, samples: int = 21) -> tuple[np.ndarray, np.
     summary = {"status": "optimal", "dofs": [{"name": d.name, "type": d.kind} for d in model.dofs],
                "body_mass": model.total_mass, "step_time": 0.1}
     write_atomic(path / "summary.json", json.dumps(summary))
-    return time, q, tau
+    return time, q, tau + passive
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +95,7 @@ def test_opensim_reads_the_coordinates_and_the_generalized_forces(exported, mode
     assert sto["labels"][:4] == ["pelvis_tx_force", "pelvis_ty_force", "pelvis_tz_force", "pelvis_rz_moment"]
     assert sto["labels"] == [f"{n}_{'moment' if r else 'force'}" for n, r in zip(model.dof_names, rotation)]
     assert sto["in_degrees"] is False
-    np.testing.assert_allclose(np.array(sto["data"]), tau, rtol=1e-12)
+    np.testing.assert_allclose(np.array(sto["data"]), tau, rtol=1e-12)  # active plus passive
 
 
 def test_storage_header_is_opensims(exported, model):

@@ -51,7 +51,9 @@ def test_run_directory_is_complete_and_honest(run):
             "contacts.csv", "model.urdf"} <= files
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] in ("optimal", "failed")
-    assert (summary["status"] == "optimal") == summary["solver_status"].startswith("Solve_Succeeded")
+    solver = summary["config"].get("solver", {}).get("name", "ipopt")
+    converged_word = "SNOPT info 1" if solver == "snopt" else "Solve_Succeeded"  # each solver's own word
+    assert (summary["status"] == "optimal") == summary["solver_status"].startswith(converged_word)
     success = summary["status"] == "optimal" and summary["check_ok"]
     assert code == (0 if success else 1)
     assert ("FAILED" in files) == (not success)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -163,6 +164,26 @@ def test_snopt_started_from_ipopt_takes_ipopts_solution_and_counts_on_from_it(mo
     assert abs(final.x @ final.x - 1.5) < 1e-7
     assert solvers.solve_from_start(problem, _options(name="snopt"))[0] is None  # the first guess: SNOPT alone
 
+
+
+def test_snopt_started_from_ipopt_with_earlier_multipliers_restarts_ipopt_warm(monkeypatch):
+    pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
+    earlier = solve(_rosenbrock_on_a_disc(), _options())
+    warm_starts: list[str] = []
+    real = solvers._solve_once
+
+    def recording(problem, options, progress=None, multipliers=None, counted=0):
+        if multipliers is not None:
+            warm_starts.append(options.name)
+        return real(problem, options, progress, multipliers, counted)
+
+    monkeypatch.setattr(solvers, "_solve_once", recording)
+    problem = replace(_rosenbrock_on_a_disc(), x0=earlier.x)
+    start, final = solvers.solve_from_start(problem, _options(name="snopt", start_from="ipopt"),
+                                            multipliers=earlier.multipliers)
+    assert warm_starts == ["ipopt"]  # IPOPT restarts from the earlier multipliers, SNOPT from IPOPT's x
+    assert start.status == "Solve_Succeeded" and start.iterations < earlier.iterations
+    assert final.status == "SNOPT info 1" and abs(final.x @ final.x - 1.5) < 1e-7
 
 def _chain_of_discs(n: int = 6) -> Problem:
     """Σ (x_i − 1)² with each neighbouring pair on a disc: a sparse (banded) Jacobian."""

@@ -39,7 +39,9 @@ def coordinates_mot(run: Run) -> str:
 
 
 def torques_sto(run: Run) -> str:
-    """``torques.sto``: ``torques.csv`` as ``<dof>_moment`` (N·m) and ``<dof>_force`` (N) columns."""
-    time, tau = run.torques
+    """``torques.sto``: the net generalized forces, ``torques.csv`` plus ``passive_torques.csv``
+    where the run has one — what each joint transmits, as OpenSim's inverse dynamics of the
+    motion and its external loads gives them — as ``<dof>_moment`` (N·m) and ``<dof>_force`` (N) columns."""
+    time, tau = run.joint_moments
     labels = [f"{n}_moment" if rev else f"{n}_force" for n, rev in zip(run.dof_names, _revolute(run))]
     return storage_text("generalized_forces", labels, time, tau, in_degrees=False)

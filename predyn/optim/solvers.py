@@ -259,15 +259,19 @@ def solve(problem: Problem, options: SolverOptions, progress: Progress | None = 
     return solve_casadi(problem, options, progress)
 
 
-def solve_from_start(problem: Problem, options: SolverOptions, progress: Progress | None = None
-                     ) -> tuple[SolverReport | None, SolverReport]:
+def solve_from_start(problem: Problem, options: SolverOptions, progress: Progress | None = None,
+                     multipliers: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[SolverReport | None, SolverReport]:
     """(the start's report, or None, and ``options.name``'s): with ``start_from = "ipopt"``
     IPOPT solves the problem from ``problem.x0`` first (predyn's own IPOPT settings, the
     task's limits; ``options.options`` are the other solver's), and ``options.name``'s solver
-    starts from where IPOPT ended, within the time left."""
+    starts from where IPOPT ended, within the time left. Given an earlier solution's
+    ``multipliers`` (λ_g, λ_x), the first solve restarts warm from them (:func:`resolve`)."""
+    def first_solve(opts: SolverOptions) -> SolverReport:
+        return solve(problem, opts, progress) if multipliers is None else resolve(problem, opts, multipliers, progress)
+
     if options.start_from != "ipopt":
-        return None, solve(problem, options, progress)
-    start = solve(problem, replace(options, name="ipopt", options={}, start_from="first_guess"), progress)
+        return None, first_solve(options)
+    start = first_solve(replace(options, name="ipopt", options={}, start_from="first_guess"))
     left = max(options.max_time_s - start.seconds, 1.0)
     final = solve(replace(problem, x0=start.x), replace(options, max_time_s=left),
                   counting_from(progress, start.iterations))
