@@ -1,42 +1,91 @@
-"""Benchmark the default stair-climbing solve: wall time and iterations, median of runs.
+"""Benchmark the default stair-climbing solve: wall time, iterations and where the time goes.
 
-Run: ``python benchmarks/bench_solve.py [CONFIG] [--repeats 3]`` (default config:
+Run: ``python benchmarks/bench_solve.py [CONFIG] [--repeats 3] [--against DIR]`` (default config:
 examples/stair_climb.toml). Each run is the whole study as ``predyn solve`` does it —
-first guess, dynamic solve, dense check — timed from the task file to the result; the
-machine is shared and noisy, so the median is reported with every run's numbers.
+first guess, dynamic solve, dense check — timed from the task file to the result, in a
+fresh Python process; the machine is shared and noisy, so the median is reported with
+every run's numbers. Each run's dynamic solve is split as ``summary.json``'s
+``solve_time_parts_s``: the NLP's values, first derivatives, Hessian and the solver's own work.
+
+``--against DIR``: a checkout of another version (e.g. ``git worktree add ../wt-026 v0.2.6``),
+run alternating with this one (old, new, old, new …), each on its own shipped copy of the
+config's file name; the medians' ratio new / old is printed last.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
-import time
+import subprocess
+import sys
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
+
+# one run, in the Python process of the checkout on PYTHONPATH; prints one JSON line (older
+# versions' reports lack the timing parts)
+ONE_RUN = """
+import json, sys, time
 from predyn.study import run_study
 from predyn.task.config import read_task
+task = read_task(sys.argv[1])
+start = time.perf_counter()
+result = run_study(task)
+wall = time.perf_counter() - start
+print(json.dumps({"wall": wall, "iterations": result.report.iterations, "status": result.status,
+                  "solver_status": result.report.status, "check_ok": result.check_ok,
+                  "first_guess": result.first_guess.seconds, "dynamic": result.report.seconds,
+                  "parts": getattr(result.report, "timing", {})}))
+"""
 
-ROOT = Path(__file__).resolve().parents[1]
+
+def run_once(checkout: Path, config: Path) -> dict:
+    """One study of ``config`` with the predyn of ``checkout``, in a fresh process."""
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    done = subprocess.run([sys.executable, "-c", ONE_RUN, str(config)], env=env, capture_output=True, text=True,
+                          check=True, cwd=checkout)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def describe(label: str, k: int, run: dict) -> str:
+    parts = run["parts"]
+    split = (", dynamic: " + ", ".join(f"{name} {s:.1f} s" for name, s in parts.items())) if parts else ""
+    return (f"{label} run {k}: {run['wall']:8.1f} s wall, {run['iterations']:5d} iterations, status {run['status']} "
+            f"({run['solver_status']}), check {'ok' if run['check_ok'] else 'FAILED'}, first guess "
+            f"{run['first_guess']:.1f} s, dynamic solve {run['dynamic']:.1f} s{split}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("config", nargs="?", default=str(ROOT / "examples" / "stair_climb.toml"))
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--against", type=Path, help="a checkout of another predyn version, run alternating with this one")
     args = ap.parse_args()
-    task = read_task(args.config)
-    rows = []
-    for k in range(args.repeats):
-        start = time.perf_counter()
-        result = run_study(task)
-        wall = time.perf_counter() - start
-        rows.append((wall, result.report.iterations, result.status, result.check_ok, result.report.seconds,
-                     result.first_guess.seconds))
-        print(f"run {k + 1}: {wall:8.1f} s wall, {result.report.iterations:5d} iterations, status {result.status} "
-              f"({result.report.status}), check {'ok' if result.check_ok else 'FAILED'}, "
-              f"first guess {result.first_guess.seconds:.1f} s, dynamic solve {result.report.seconds:.1f} s")
-    print(f"median wall time: {statistics.median(r[0] for r in rows):.1f} s")
-    print(f"median iterations: {statistics.median(r[1] for r in rows):.0f}")
+    config = Path(args.config).resolve()
+    checkouts = {"this": ROOT}
+    if args.against is not None:
+        old = args.against.resolve()
+        checkouts = {"other": old, "this": ROOT}
+        mine = config.relative_to(ROOT) if config.is_relative_to(ROOT) else None
+        if mine is None or not (old / mine).is_file():
+            sys.exit(f"bench_solve.py: --against needs the config inside this checkout, with a copy at the same "
+                     f"place in {old}")
+    runs: dict[str, list[dict]] = {label: [] for label in checkouts}
+    for k in range(1, args.repeats + 1):
+        for label, checkout in checkouts.items():
+            run = run_once(checkout, checkout / config.relative_to(ROOT) if label == "other" else config)
+            runs[label].append(run)
+            print(describe(label, k, run), flush=True)
+    medians = {}
+    for label, done in runs.items():
+        medians[label] = statistics.median(r["wall"] for r in done)
+        print(f"{label}: median wall time {medians[label]:.1f} s, median iterations "
+              f"{statistics.median(r['iterations'] for r in done):.0f}, median first guess "
+              f"{statistics.median(r['first_guess'] for r in done):.1f} s")
+    if "other" in medians:
+        print(f"ratio this / other (median wall): {medians['this'] / medians['other']:.3f}")
 
 
 if __name__ == "__main__":

@@ -76,9 +76,12 @@ def summary(result: StudyResult) -> dict:
         "non_finite_result": rep.non_finite,  # true: the solver ended on NaN/inf; the files hold its start
         "iterations": rep.iterations,
         "solve_time_s": rep.seconds,
+        # the same seconds by part: the NLP's values, first derivatives, Hessian, the solver's own work
+        # (optim.solvers.solve_timing); SNOPT's are "not_split"
+        "solve_time_parts_s": rep.timing,
         "first_guess": {**(result.started_from or {"solver_status": result.first_guess.status,
                                                     "iterations": result.first_guess.iterations}),
-                        "solve_time_s": result.first_guess.seconds},
+                        "solve_time_s": result.first_guess.seconds, "solve_time_parts_s": result.first_guess.timing},
         "n_dof": model.n_dof,
         "n_variables": tr.n_x,
         "n_constraints": int(nlp_rows),

@@ -110,10 +110,7 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     problem = _problem(tr, rough)
     pulled = solve_casadi(penalty_problem(problem), options)
     problem.x0 = pulled.x
-    report = solve_casadi(problem, options)
-    report.seconds += pulled.seconds
-    report.iterations += pulled.iterations
-    return report
+    return solve_casadi(problem, options).adding(pulled)
 
 
 def _messages(quiet: bool) -> Callable[[str], None]:
@@ -176,8 +173,7 @@ def run_study(task: StairTask, quiet: bool = True, start: Path | None = None) ->
     if start_solve is not None:
         say(f"IPOPT: {start_solve.status}, {start_solve.iterations} iterations, {start_solve.seconds:.1f} s; "
             f"{task.solver.name} from its solution: {report.status}, {report.iterations} iterations")
-        report = replace(report, iterations=start_solve.iterations + report.iterations,
-                         seconds=start_solve.seconds + report.seconds)
+        report = report.adding(start_solve)
     tr, report, checks, rounds = refine(tr, report, progress, say)
     if progress is not None and sys.stderr.isatty():
         sys.stderr.write("\n")  # end the live line
@@ -213,12 +209,9 @@ def refine(tr: Transcription, report: SolverReport, progress=None, say: Callable
         rounds.append(SolveRound(len(finer.times), tuple(late), again.status, again.iterations, again.seconds, fixes))
         if not again.converged:  # keep the converged motion; count the failed round's work
             say(f"refinement {len(rounds) - 1}: {again.status}; the motion of the last converged solve is kept")
-            report = replace(report, iterations=report.iterations + again.iterations,
-                             seconds=report.seconds + again.seconds)
+            report = report.adding(again)
             break
-        again.iterations += report.iterations
-        again.seconds += report.seconds
-        tr, report = finer, again
+        tr, report = finer, again.adding(report)
         checks = dense_check(tr, report.x)
     return tr, report, checks, rounds
 

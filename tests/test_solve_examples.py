@@ -66,6 +66,11 @@ def test_run_directory_is_complete_and_honest(run):
         assert summary["torque_effort"]["value"] == pytest.approx(summary["objective"], rel=1e-8)
     else:
         assert summary["torque_effort"]["value"] > 0 and summary["objective_unit"].startswith("s ")
+    for solve in (summary, summary["first_guess"]):  # the seconds by part add up to the solve's
+        parts = solve["solve_time_parts_s"]
+        assert set(parts) == {"values", "first_derivatives", "hessian", "solver"} and min(parts.values()) >= 0
+        assert sum(parts.values()) == pytest.approx(solve["solve_time_s"], rel=1e-9)
+        assert parts["hessian"] > 0 and parts["first_derivatives"] > 0  # exact Hessians, node derivatives
     rounds = summary["rounds"]  # the solve and each refinement round, with its own numbers, add up
     kept = summary["motion_round"]  # the round whose motion the files hold
     assert rounds and kept in (len(rounds) - 1, len(rounds) - 2)

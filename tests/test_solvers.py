@@ -39,6 +39,11 @@ def test_two_phase_counts_both_phases_and_reports_the_last_status():
     assert report.iterations > 4
     assert seen == list(range(report.iterations + 1))  # one running count over both phases, each iterate once
     assert abs(report.x @ report.x - 1.5) < 1e-7  # the disc excludes (1, 1): the optimum is on its edge
+    # the seconds by part of both phases add up to their seconds; only the exact phase has Hessians
+    assert sum(report.timing.values()) == pytest.approx(report.seconds, rel=1e-9)
+    assert report.timing["hessian"] > 0 and report.timing["first_derivatives"] > 0
+    limited = solve_casadi(_rosenbrock_on_a_disc(), _options(hessian="limited-memory"))
+    assert limited.timing["hessian"] == 0 and sum(limited.timing.values()) == pytest.approx(limited.seconds)
 
 
 def test_the_exact_phase_restarts_at_the_warm_start_barrier_value_unless_the_task_sets_one(monkeypatch):

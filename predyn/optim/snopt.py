@@ -112,4 +112,6 @@ def solve_snopt(problem: Problem, options: SolverOptions, progress: Progress | N
     if progress is not None:  # SNOPT gives no per-iteration hook through Drake: one line at the end
         progress(iterations, objective, infeasibility(np.asarray(g_fun(x_opt)[0]).ravel(), problem.lbg, problem.ubg))
     # SNOPT info 1: optimality conditions satisfied (the only "converged")
-    return finite_report(SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, objective, seconds), problem)
+    # Drake calls predyn's functions inside SNOPT's own work: the time is not split by part
+    return finite_report(SolverReport(x_opt, info == 1, f"SNOPT info {info}", iterations, objective, seconds,
+                                      timing={"not_split": seconds}), problem)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, TextIO
 
 import casadi as ca
@@ -31,6 +31,28 @@ class SolverReport:
     seconds: float
     multipliers: tuple[np.ndarray, np.ndarray] | None = None  # (λ_g, λ_x) where the solver gives them
     non_finite: bool = False  # the solver ended on non-finite values: x is then the point it started from
+    timing: dict[str, float] = field(default_factory=dict)  # s by part (:func:`solve_timing`; SNOPT: "not_split")
+
+    def adding(self, other: SolverReport) -> SolverReport:
+        """This report (its x, status, multipliers) with ``other``'s iterations, seconds and timing added:
+        the work of an earlier phase or of a failed round counted in."""
+        timing = {k: self.timing.get(k, 0.0) + other.timing.get(k, 0.0) for k in {**self.timing, **other.timing}}
+        return replace(self, iterations=self.iterations + other.iterations, seconds=self.seconds + other.seconds,
+                       timing=timing)
+
+
+# CasADi's timed functions of an NLP solver (its stats' t_wall_<name>) by part of the work
+TIMED_PARTS = {"values": ("nlp_f", "nlp_g"), "first_derivatives": ("nlp_grad_f", "nlp_jac_g", "nlp_jac_fg"),
+               "hessian": ("nlp_hess_l",)}
+
+
+def solve_timing(stats: dict, seconds: float) -> dict[str, float]:
+    """Seconds of one CasADi solve by part: the NLP's values (f, g), its first derivatives (∇f, ∂g/∂x),
+    the Lagrangian's Hessian, and ``solver``: the rest of the ``seconds`` (wall), the solver's own
+    work (IPOPT's KKT factorizations and solves, its line search, building the solver)."""
+    parts = {name: sum(float(stats.get(f"t_wall_{k}", 0.0)) for k in keys) for name, keys in TIMED_PARTS.items()}
+    parts["solver"] = max(seconds - sum(parts.values()), 0.0)
+    return parts
 
 
 def finite_report(report: SolverReport, problem: Problem) -> SolverReport:
@@ -187,9 +209,7 @@ def _two_phase(problem: Problem, options: SolverOptions, progress: Progress | No
     rest = replace(options, max_time_s=max(options.max_time_s - first.seconds, 1.0),
                    max_iterations=max(options.max_iterations - first.iterations, 1))
     second = resolve(replace(problem, x0=first.x), rest, first.multipliers, progress, first.iterations)
-    second.iterations += first.iterations
-    second.seconds += first.seconds
-    return second
+    return second.adding(first)
 
 
 def resolve(problem: Problem, options: SolverOptions, multipliers: tuple[np.ndarray, np.ndarray] | None,
@@ -247,7 +267,7 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
     converged = bool(stats.get("success", False)) and status in CONVERGED
     lam = (np.asarray(result["lam_g"]).ravel(), np.asarray(result["lam_x"]).ravel())
     return finite_report(SolverReport(np.asarray(result["x"]).ravel(), converged, status, int(stats.get("iter_count", 0)),
-                                float(result["f"]), seconds, lam), problem)
+                                      float(result["f"]), seconds, lam, timing=solve_timing(stats, seconds)), problem)
 
 
 def solve(problem: Problem, options: SolverOptions, progress: Progress | None = None) -> SolverReport:
