@@ -182,7 +182,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_people(args: argparse.Namespace) -> int:
     """Every run and the curves table are read before anything is written: bad input, exit 2."""
     from predyn.results.compare import run_status, unique_labels
-    from predyn.results.people import CURVES_FILE, printed, read_curves, write_people
+    from predyn.references import CURVES_FILE, read_curves
+    from predyn.results.people import printed, write_people
     from predyn.results.run import read_run
 
     runs = [read_run(p) for p in args.runs]

@@ -8,23 +8,35 @@ plantarflexor (ankle) positive: the negative of the flexion / dorsiflexion torqu
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
+from predyn.references import read_peaks
 from predyn.tables import CONTACT_COLUMNS
 
 LEG = "l"
-# published stair-ascent values at the seed's kind of stair (each with its source)
-PUBLISHED = {
-    "knee_flexion_at_strike_deg": {"value": 60.0, "source": "Riener, Rabuffetti & Frigo 2002, Gait Posture 15:32"},
-    "knee_extensor_moment_peak": [
-        {"value": 1.16, "sd": 0.24, "source": "Costigan, Deluzio & Wyss 2002, Gait Posture 16:31"},
-        {"value": 0.96, "source": "Reid, Lynn, Musselman & Costigan 2007, Med Sci Sports Exerc 39:2005"},
-    ],
-    "vertical_ground_force_peaks_bw": {"value": [1.1, 1.2], "source": "Stacoff et al. 2005 (two peaks)"},
-    "strike": {"value": "forefoot", "source": "Riener, Rabuffetti & Frigo 2002"},
-}
+
+
+def _published() -> dict:
+    """Published stair-ascent values at the seed's kind of stair, each with its source: the knee's
+    from the shipped table (:data:`~predyn.references.PEAKS_FILE`), the ground's and the strike's here."""
+    peaks = read_peaks()
+
+    def entries(quantity: str, measure: str) -> list[dict]:
+        return [{"value": p.mean, **({"sd": p.sd} if math.isfinite(p.sd) else {}), "source": p.source}
+                for p in peaks if (p.quantity, p.measure) == (quantity, measure)]
+
+    return {
+        "knee_flexion_at_strike_deg": entries("knee_flexion", "at_strike")[0],
+        "knee_extensor_moment_peak": entries("knee_extensor_moment", "max_stance"),
+        "vertical_ground_force_peaks_bw": {"value": [1.1, 1.2], "source": "Stacoff et al. 2005 (two peaks)"},
+        "strike": {"value": "forefoot", "source": "Riener, Rabuffetti & Frigo 2002"},
+    }
+
+
+PUBLISHED = _published()
 
 
 def _span(values: np.ndarray) -> list[float]:

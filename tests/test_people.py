@@ -13,7 +13,8 @@ import pytest
 from fakerun import fake_run
 from predyn.cli import main
 from predyn.errors import InputError
-from predyn.results.people import CURVES_FILE, QUANTITIES, compare_run, measure, read_curves, read_peaks, run_curves
+from predyn.references import CURVES_FILE, QUANTITIES, read_curves, read_peaks
+from predyn.results.people import compare_run, measure, run_curves
 from predyn.results.run import read_run
 from predyn.tables import table_text
 

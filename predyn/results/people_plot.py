@@ -19,7 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from predyn.results.overlay import save_png  # noqa: E402
-from predyn.results.people import QUANTITIES, Curves, Peak, Row, run_curves, unit  # noqa: E402
+from predyn.references import QUANTITIES, Curves, Peak, unit  # noqa: E402
+from predyn.results.people import Row, run_curves  # noqa: E402
 from predyn.results.run import Run  # noqa: E402
 from predyn.views.plots import stance_share  # noqa: E402
 
