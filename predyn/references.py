@@ -60,7 +60,8 @@ class Curves:
     sd: dict[str, np.ndarray]
 
 
-def number(path: Path, where: str, text: str, empty_ok: bool = False) -> float:
+def _number(path: Path, where: str, text: str, empty_ok: bool = False) -> float:
+    """``text`` as a finite number (NaN where ``empty_ok`` and empty), else InputError naming ``where``."""
     if empty_ok and not text.strip():
         return math.nan
     try:
@@ -72,7 +73,8 @@ def number(path: Path, where: str, text: str, empty_ok: bool = False) -> float:
     return value
 
 
-def csv_rows(path: Path) -> list[list[str]]:
+def _csv_rows(path: Path) -> list[list[str]]:
+    """The non-comment rows of a CSV file (``#`` lines skipped), at least a header and one row."""
     try:
         with open(path, newline="") as fh:
             rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
@@ -85,7 +87,7 @@ def csv_rows(path: Path) -> list[list[str]]:
 
 def read_peaks(path: Path = PEAKS_FILE) -> list[Peak]:
     """The published values of ``path`` (columns quantity, measure, mean, sd, n, unit, source)."""
-    header, *rows = csv_rows(path)
+    header, *rows = _csv_rows(path)
     want = ["quantity", "measure", "mean", "sd", "n", "unit", "source"]
     if [h.strip() for h in header] != want:
         raise InputError(str(path), "header", f"expected {','.join(want)}")
@@ -101,11 +103,11 @@ def read_peaks(path: Path = PEAKS_FILE) -> list[Peak]:
             raise InputError(str(path), where, f"unknown measure {measure!r}; one of {', '.join(MEASURES)}")
         if row_unit != unit(quantity):
             raise InputError(str(path), where, f"unit {row_unit!r}; {quantity} is in {unit(quantity)}")
-        sd_value = number(path, f"{where} sd", sd, empty_ok=True)
+        sd_value = _number(path, f"{where} sd", sd, empty_ok=True)
         if sd_value < 0:
             raise InputError(str(path), f"{where} sd", "a standard deviation cannot be negative")
-        peaks.append(Peak(quantity, measure, number(path, f"{where} mean", mean), sd_value,
-                          int(number(path, f"{where} n", n)) if n else None, source))
+        peaks.append(Peak(quantity, measure, _number(path, f"{where} mean", mean), sd_value,
+                          int(_number(path, f"{where} n", n)) if n else None, source))
     return peaks
 
 
@@ -113,14 +115,14 @@ def read_curves(path: Path | str) -> Curves:
     """A curves table: ``cycle_pct`` rising from 0 to 100, then ``QUANTITY_mean`` and
     ``QUANTITY_sd`` pairs for any of :data:`QUANTITIES` (SD ≥ 0)."""
     path = Path(path)
-    header, *rows = csv_rows(path)
+    header, *rows = _csv_rows(path)
     header = [h.strip() for h in header]
     if header[0] != "cycle_pct":
         raise InputError(str(path), "header", "the first column must be cycle_pct (% of the cycle)")
     for k, row in enumerate(rows, start=2):
         if len(row) != len(header):
             raise InputError(str(path), f"line {k}", f"has {len(row)} fields, the header has {len(header)}")
-    values = {name: np.array([number(path, f"line {k} {name}", r[i]) for k, r in enumerate(rows, start=2)])
+    values = {name: np.array([_number(path, f"line {k} {name}", r[i]) for k, r in enumerate(rows, start=2)])
               for i, name in enumerate(header)}
     cycle = values.pop("cycle_pct")
     if not (np.all(np.diff(cycle) > 0) and cycle[0] == 0.0 and cycle[-1] == 100.0):
