@@ -64,18 +64,18 @@ def main() -> None:
     ap.add_argument("--against", type=Path, help="a checkout of another predyn version, run alternating with this one")
     args = ap.parse_args()
     config = Path(args.config).resolve()
-    checkouts = {"this": ROOT}
+    checkouts = {"this": (ROOT, config)}  # label → (checkout, its config)
     if args.against is not None:
         old = args.against.resolve()
-        checkouts = {"other": old, "this": ROOT}
-        mine = config.relative_to(ROOT) if config.is_relative_to(ROOT) else None
-        if mine is None or not (old / mine).is_file():
+        theirs = old / config.relative_to(ROOT) if config.is_relative_to(ROOT) else None
+        if theirs is None or not theirs.is_file():
             sys.exit(f"bench_solve.py: --against needs the config inside this checkout, with a copy at the same "
                      f"place in {old}")
+        checkouts = {"other": (old, theirs), **checkouts}
     runs: dict[str, list[dict]] = {label: [] for label in checkouts}
     for k in range(1, args.repeats + 1):
-        for label, checkout in checkouts.items():
-            run = run_once(checkout, checkout / config.relative_to(ROOT) if label == "other" else config)
+        for label, (checkout, its_config) in checkouts.items():
+            run = run_once(checkout, its_config)
             runs[label].append(run)
             print(describe(label, k, run), flush=True)
     medians = {}

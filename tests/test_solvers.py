@@ -170,7 +170,6 @@ def test_snopt_started_from_ipopt_takes_ipopts_solution_and_counts_on_from_it(mo
     assert solvers.solve_from_start(problem, _options(name="snopt"))[0] is None  # the first guess: SNOPT alone
 
 
-
 def test_snopt_started_from_ipopt_with_earlier_multipliers_restarts_ipopt_warm(monkeypatch):
     pytest.importorskip("pydrake.solvers", reason="SNOPT comes with the optional extra 'snopt' (Drake)")
     earlier = solve(_rosenbrock_on_a_disc(), _options())
@@ -189,6 +188,7 @@ def test_snopt_started_from_ipopt_with_earlier_multipliers_restarts_ipopt_warm(m
     assert warm_starts == ["ipopt"]  # IPOPT restarts from the earlier multipliers, SNOPT from IPOPT's x
     assert start.status == "Solve_Succeeded" and start.iterations < earlier.iterations
     assert final.status == "SNOPT info 1" and abs(final.x @ final.x - 1.5) < 1e-7
+
 
 def _chain_of_discs(n: int = 6) -> Problem:
     """Σ (x_i − 1)² with each neighbouring pair on a disc: a sparse (banded) Jacobian."""
