@@ -1,4 +1,4 @@
-"""Generated C for CasADi Functions: compiled by gcc, cached on disk, loaded back.
+"""C for CasADi Functions and predyn's own kernels: compiled by gcc, cached on disk, loaded back.
 
 The library of a Function is keyed by the SHA-256 of its generated C source and the gcc
 flags, kept in ``$PREDYN_CACHE_DIR`` (else ``~/.cache/predyn``) and written atomically.
@@ -37,19 +37,31 @@ def compile_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O2",), jaco
     gen.add(fn)
     if jacobian:  # ca.external finds "jac_<name>" in the library and uses it for derivatives
         gen.add(fn.jacobian())
-    source = gen.dump()
+    try:
+        library_path = library(name, gen.dump(), flags)
+    except CompileError as exc:
+        warnings.warn(f"predyn: {exc}; using the uncompiled CasADi Function", RuntimeWarning, stacklevel=2)
+        return fn
+    return ca.external(name, str(library_path))
+
+
+class CompileError(OSError):
+    """gcc is missing or could not compile a source."""
+
+
+def library(name: str, source: str, flags: tuple[str, ...]) -> Path:
+    """The shared library of C ``source`` compiled with ``flags``: from :func:`cache_dir`, keyed by
+    the SHA-256 of the source and flags, compiled there first if missing (:class:`CompileError`)."""
     key = hashlib.sha256("\0".join([source, *flags]).encode()).hexdigest()[:24]
-    library = cache_dir() / f"{name}_{key}.so"
-    if not library.exists():
+    path = cache_dir() / f"{name}_{key}.so"
+    if not path.exists():
         try:
-            _build(source, flags, library)
+            _build(source, flags, path)
         except (OSError, subprocess.SubprocessError) as exc:
             lines = (getattr(exc, "stderr", None) or str(exc) or type(exc).__name__).strip().splitlines()
             reason = next((line for line in lines if "error" in line), lines[-1] if lines else "")
-            message = f"predyn: gcc could not compile {name!r} ({reason}); using the uncompiled CasADi Function"
-            warnings.warn(message, RuntimeWarning, stacklevel=2)
-            return fn
-    return ca.external(name, str(library))
+            raise CompileError(f"gcc could not compile {name!r} ({reason})") from exc
+    return path
 
 
 def _build(source: str, flags: tuple[str, ...], library: Path) -> None:
