@@ -11,12 +11,14 @@ B-spline basis matrices). So, exactly,
 with J_k = ∂g_k/∂z, R_k = ∂r_k/∂z and H_k = 2 σ w_k R_kᵀ R_k + ∇²_z(μ_kᵀ r_k + λ_kᵀ g_k),
 μ_k = 2 σ w_k r_k taken as numbers: the curvature of the effort folds into the same
 weighted sum of torques as the torque-limit rows' (one SX Hessian of a linear
-combination), and the Gauss–Newton part is a product per node. J_k and R_k come from one
+combination), and the Gauss–Newton part is a (dense) product per node. J_k and R_k come from one
 SX Jacobian of [g_k; r_k] (they share the inverse dynamics), evaluated once per iterate
 for the gradient, the Jacobian and the Hessian (:mod:`predyn.optim.nlp_callbacks`).
 
-The SX node functions run in CasADi's virtual machine, mapped over a kind's nodes on
-threads; the products with A_k are small dense contractions done here in numpy: A_k
+The SX node functions' first and second derivatives run on a tape of their instructions
+over all of a kind's nodes at once (:mod:`predyn.optim.tape`; CasADi's virtual machine,
+mapped over the nodes on threads, where the tape cannot run them), their values in CasADi's
+graph of the NLP; the products with A_k are small dense contractions done here in numpy: A_k
 touches at most ``WINDOW`` consecutive control points of each DOF.
 """
 
@@ -27,6 +29,9 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
+
+from predyn.optim import tape
+from predyn.optim.tape import MappedTape
 
 N_PARTS = 3  # j, j̇, j̈
 WINDOW = 4  # control points of one DOF a cubic B-spline node depends on, at most
@@ -50,6 +55,17 @@ class NodeKindDerivatives:
         self.tau = ca.SX.sym("tau", self.t.numel())
         self.phi = outer(self.tau, q, qd, qdd, *params)
         self.value = ca.Function(f"{name}_z", [self.z, self.p], [self.g, ca.sumsqr(self.r)])  # → (g (rows,), f)
+        self._tapes: dict[str, tape.Tape | None] = {}
+
+    def tape(self, name: str) -> tape.Tape | None:
+        """:func:`~predyn.optim.tape.read_tape` of the function ``name`` (``first``, ``hessian`` or
+        ``outer``), read once (≈ 1–2 s for a node Hessian); None where the kernel cannot run it."""
+        if name not in self._tapes:
+            try:
+                self._tapes[name] = tape.read_tape(getattr(self, name))
+            except tape.UnsupportedFunction:
+                self._tapes[name] = None
+        return self._tapes[name]
 
     @cached_property
     def outer(self) -> ca.Function:
@@ -73,14 +89,6 @@ class NodeKindDerivatives:
         inner = self.t if self.curved_in_torques else ca.SX(0, 1)
         jac = ca.jacobian(ca.vertcat(self.g, self.r, inner), self.z)
         return ca.Function(f"{self.name}_first", [self.z, self.p], [self.g, self.r, self.t, jac])
-
-    @cached_property
-    def gauss_newton(self) -> ca.Function:
-        """R (residuals × 3·n_joint, ∂r/∂z's sparsity) → RᵀR: a sparse product (MX, not expanded)."""
-        n_g, n_r = self.g.numel(), self.r.numel()
-        residual_rows = ca.DM(self.first.sparsity_out(3), 1)[n_g:n_g + n_r, :].sparsity()
-        jac = ca.MX.sym("R", residual_rows)
-        return ca.Function(f"{self.name}_gn", [jac], [ca.mtimes(jac.T, jac)])
 
     @cached_property
     def hessian(self) -> ca.Function:
@@ -228,26 +236,36 @@ class NodeBlock:
         cols = starts[:, None] + np.arange(WINDOW)
         return starts, np.take_along_axis(self.basis, cols[None], axis=2)
 
-    @cached_property
-    def _first(self) -> Buffered:
-        return Buffered(self._map(self.derivatives.first))
+    def _evaluator(self, name: str) -> Buffered | MappedTape:
+        """The node kind's function ``name`` at these nodes per call: on its tape (:mod:`predyn.optim.tape`),
+        else in CasADi's VM; in the VM for a kind of one node too (a node Hessian: 6.4 ms in the VM,
+        9.6 ms on the tape)."""
+        fn = getattr(self.derivatives, name)
+        if tape.evaluation() == "tape" and self.n_nodes > 1:
+            node_tape = self.derivatives.tape(name)
+            if node_tape is not None:
+                try:
+                    return MappedTape(node_tape, fn, self.n_nodes, self.threads)
+                except tape.UnsupportedFunction:  # no compiled kernel (warned once)
+                    pass
+        return Buffered(self._map(fn))
+
+    def prepare(self) -> None:
+        """Build the evaluators of the derivatives now (reading tapes takes seconds), not at first use."""
+        for evaluator in ("_first", "_hessian", "_outer"):
+            getattr(self, evaluator)
 
     @cached_property
-    def _hessian(self) -> Buffered:
-        return Buffered(self._map(self.derivatives.hessian))
+    def _first(self) -> Buffered | MappedTape:
+        return self._evaluator("first")
 
     @cached_property
-    def _outer(self) -> Buffered:
-        return Buffered(self._map(self.derivatives.outer))
+    def _hessian(self) -> Buffered | MappedTape:
+        return self._evaluator("hessian")
 
     @cached_property
-    def _gauss_newton(self) -> Buffered:
-        return Buffered(self._map(self.derivatives.gauss_newton))
-
-    @cached_property
-    def _residual_index(self) -> np.ndarray:
-        """Where R's nonzeros (its own sparsity's order) lie in a node's (residuals, 3·n_joint) R."""
-        return dense_index(self.derivatives.gauss_newton.sparsity_in(0))
+    def _outer(self) -> Buffered | MappedTape:
+        return self._evaluator("outer")
 
     @cached_property
     def _first_index(self) -> tuple[list[np.ndarray], tuple[np.ndarray, ...]]:
@@ -328,16 +346,57 @@ class NodeBlock:
         seeds_nz, outer_nz = self._outer(np.ravel(first.t, order="F"), z, params, np.ravel(mu, order="F"))
         seeds = to_dense(seeds_nz, self._outer.fn.sparsity_out(0), self._seed_index)
         (nz,) = self._hessian(z, params, lam_nodes, np.ravel(seeds, order="F"))
-        residual_nz = first.jac_r.reshape(self.n_nodes, -1)[:, self._residual_index]
-        (gn,) = self._gauss_newton(residual_nz.ravel())
-        index_h, index_gn = self._hessian_index
         h = np.zeros((self.n_joint, self.n_joint, self.n_nodes, N_PARTS, N_PARTS))
-        h.ravel()[index_h] = nz
-        nodes_of_gn = np.repeat(np.arange(self.n_nodes), gn.size // self.n_nodes)
-        h.ravel()[index_gn] += 2 * scale[nodes_of_gn] * gn
-        if outer_nz.size:
+        flat = h.ravel()
+        flat[self._hessian_index] = nz
+        self._add_gauss_newton(flat, first.jac_r, 2 * scale)
+        if self.derivatives.curved_in_torques:
             h += self._outer_curvature(outer_nz, first.jac_t)
+        elif outer_nz.size:  # Φ lies in z alone: its nonzeros are the curvature
+            flat[self._outer_z_index] += outer_nz
         add_window_products(out, h, self.window_products, self.window[0])
+
+    def _add_gauss_newton(self, flat: np.ndarray, jac_r: np.ndarray, factor: np.ndarray) -> None:
+        """``flat`` (:meth:`add_hessian`'s layout, raveled) += factor_c · R_cᵀR_c at every node c: a dense
+        product where R is dense enough (the dynamic effort's residuals), else over the pairs of
+        nonzeros R's rows hold (:attr:`_gauss_newton_pairs`)."""
+        if self._gauss_newton_pairs is None:
+            gn = np.matmul(jac_r.transpose(0, 2, 1), jac_r) * factor[:, None, None]
+            parts = gn.reshape(self.n_nodes, N_PARTS, self.n_joint, N_PARTS, self.n_joint).transpose(2, 4, 0, 1, 3)
+            flat += parts.ravel()
+            return
+        k, a, b, starts, at = self._gauss_newton_pairs
+        products = jac_r[:, k, a] * jac_r[:, k, b]  # (nodes, pairs of nonzeros)
+        flat[at] += np.add.reduceat(products, starts, axis=1) * factor[:, None]
+
+    @cached_property
+    def _gauss_newton_pairs(self) -> tuple[np.ndarray, ...] | None:
+        """(k, a, b, starts, at): the entries R[k, a]·R[k, b] of RᵀR that can be nonzero, grouped by
+        (a, b) (group g starts at ``starts[g]``), and each group's place (nodes, groups) in
+        :meth:`add_hessian`'s layout; None where these products are over an eighth of a dense product's."""
+        n_g, n_r, n_z = self.n_rows, self.derivatives.r.numel(), N_PARTS * self.n_joint
+        jac = pattern(self.derivatives.first.sparsity_out(3))[n_g:n_g + n_r] > 0
+        per_row = [np.flatnonzero(row) for row in jac]
+        if sum(c.size ** 2 for c in per_row) > n_r * n_z * n_z / 8:
+            return None
+        k = np.concatenate([np.full(c.size ** 2, r) for r, c in enumerate(per_row)]).astype(np.int64)
+        a = np.concatenate([np.repeat(c, c.size) for c in per_row]).astype(np.int64)
+        b = np.concatenate([np.tile(c, c.size) for c in per_row]).astype(np.int64)
+        order = np.lexsort((b, a))
+        k, a, b = k[order], a[order], b[order]
+        starts = np.flatnonzero(np.r_[True, (np.diff(a) != 0) | (np.diff(b) != 0)])
+        at = self._layout_positions(a[starts], b[starts])
+        return k, a, b, starts, at
+
+    @cached_property
+    def _outer_z_index(self) -> np.ndarray:
+        """Where the mapped Φ's nonzeros lie in :meth:`add_hessian`'s layout, for a Φ in z alone."""
+        sp = self._outer.fn.sparsity_out(1)
+        size = sp.size1()
+        n_t = size - N_PARTS * self.n_joint
+        rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
+        c, b = np.divmod(cols, size)
+        return self._layout_index(rows - n_t, c * N_PARTS * self.n_joint + b - n_t)
 
     @cached_property
     def _seed_index(self) -> np.ndarray:
@@ -353,17 +412,15 @@ class NodeBlock:
 
     def _outer_curvature(self, outer_nz: np.ndarray, jac_t: np.ndarray) -> np.ndarray:
         """MᵀΦM per node, M = [∂t/∂z; I], in the (n_joint i, n_joint j, nodes, 3 d, 3 e) layout of
-        :meth:`add_hessian`."""
+        :meth:`add_hessian`, for residuals that curve in the torques (a Φ in z alone is scattered there)."""
         size = self._outer.fn.sparsity_out(1).size1()
         phi = np.zeros(self.n_nodes * size * size)
         phi[self._outer_index] = outer_nz
         phi = phi.reshape(self.n_nodes, size, size)
         n_t = size - N_PARTS * self.n_joint
-        curv = phi[:, n_t:, n_t:].copy()
-        if jac_t.shape[1]:  # the residuals curve in the torques
-            cross = np.matmul(jac_t.transpose(0, 2, 1), phi[:, :n_t, n_t:])
-            curv += cross + cross.transpose(0, 2, 1)
-            curv += np.matmul(jac_t.transpose(0, 2, 1), np.matmul(phi[:, :n_t, :n_t], jac_t))
+        cross = np.matmul(jac_t.transpose(0, 2, 1), phi[:, :n_t, n_t:])
+        curv = phi[:, n_t:, n_t:] + cross + cross.transpose(0, 2, 1)
+        curv += np.matmul(jac_t.transpose(0, 2, 1), np.matmul(phi[:, :n_t, :n_t], jac_t))
         parts = curv.reshape(self.n_nodes, N_PARTS, self.n_joint, N_PARTS, self.n_joint)
         return parts.transpose(2, 4, 0, 1, 3)
 
@@ -373,19 +430,26 @@ class NodeBlock:
         bw = self.window[1]
         return np.einsum("dcw,ecv->cdewv", bw, bw)
 
-    def _layout_index(self, sp: ca.Sparsity) -> np.ndarray:
+    def _layout_index(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Flat positions of a mapped node Hessian's nonzeros (rows (d, i), columns (c, e, j)) in a
         dense (n_joint i, n_joint j, nodes c, 3 d, 3 e) array."""
-        rows, cols = (np.asarray(v, dtype=np.int64) for v in sp.get_triplet())
         d, i = np.divmod(rows, self.n_joint)
         c, b = np.divmod(cols, N_PARTS * self.n_joint)
         e, j = np.divmod(b, self.n_joint)
         return (((i * self.n_joint + j) * self.n_nodes + c) * N_PARTS + d) * N_PARTS + e
 
+    def _layout_positions(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(nodes, entries): :meth:`_layout_index` of entries (rows, cols) of a node's (3·n_joint square)
+        Hessian at every node."""
+        n_z = N_PARTS * self.n_joint
+        nodes = np.arange(self.n_nodes)[:, None]
+        return self._layout_index(np.broadcast_to(rows, (self.n_nodes, rows.size)), nodes * n_z + cols)
+
     @cached_property
-    def _hessian_index(self) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_layout_index` of the node Hessians' and of the Gauss–Newton products' nonzeros."""
-        return tuple(self._layout_index(b.fn.sparsity_out(0)) for b in (self._hessian, self._gauss_newton))
+    def _hessian_index(self) -> np.ndarray:
+        """:meth:`_layout_index` of the node Hessians' nonzeros."""
+        rows, cols = (np.asarray(v, dtype=np.int64) for v in self._hessian.fn.sparsity_out(0).get_triplet())
+        return self._layout_index(rows, cols)
 
 
 def add_window_products(out: np.ndarray, h: np.ndarray, k: np.ndarray, starts: np.ndarray) -> None:

@@ -78,6 +78,8 @@ class NodeDerivatives:
         self._cached: list[FirstOrder] = []
         self._jacobian_pattern()
         self._hessian_pattern()
+        for b in blocks:
+            b.prepare()
 
     # -- sparsity ------------------------------------------------------------------------
     def _jacobian_pattern(self) -> None:
