@@ -15,38 +15,14 @@ config's file name; the medians' ratio new / old is printed last.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from checkouts import run_in, their_copy  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
-
-# one run, in the Python process of the checkout on PYTHONPATH; prints one JSON line (older
-# versions' reports lack the timing parts)
-ONE_RUN = """
-import json, sys, time
-from predyn.study import run_study
-from predyn.task.config import read_task
-task = read_task(sys.argv[1])
-start = time.perf_counter()
-result = run_study(task)
-wall = time.perf_counter() - start
-print(json.dumps({"wall": wall, "iterations": result.report.iterations, "status": result.status,
-                  "solver_status": result.report.status, "check_ok": result.check_ok,
-                  "first_guess": result.first_guess.seconds, "dynamic": result.report.seconds,
-                  "parts": getattr(result.report, "timing", {})}))
-"""
-
-
-def run_once(checkout: Path, config: Path) -> dict:
-    """One study of ``config`` with the predyn of ``checkout``, in a fresh process."""
-    env = {**os.environ, "PYTHONPATH": str(checkout)}
-    done = subprocess.run([sys.executable, "-c", ONE_RUN, str(config)], env=env, capture_output=True, text=True,
-                          check=True, cwd=checkout)
-    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def describe(label: str, k: int, run: dict) -> str:
@@ -67,15 +43,11 @@ def main() -> None:
     checkouts = {"this": (ROOT, config)}  # label → (checkout, its config)
     if args.against is not None:
         old = args.against.resolve()
-        theirs = old / config.relative_to(ROOT) if config.is_relative_to(ROOT) else None
-        if theirs is None or not theirs.is_file():
-            sys.exit(f"bench_solve.py: --against needs the config inside this checkout, with a copy at the same "
-                     f"place in {old}")
-        checkouts = {"other": (old, theirs), **checkouts}
+        checkouts = {"other": (old, their_copy(old, config, ROOT)), **checkouts}
     runs: dict[str, list[dict]] = {label: [] for label in checkouts}
     for k in range(1, args.repeats + 1):
         for label, (checkout, its_config) in checkouts.items():
-            run = run_once(checkout, its_config)
+            run = run_in(checkout, its_config)
             runs[label].append(run)
             print(describe(label, k, run), flush=True)
     medians = {}

@@ -1,6 +1,7 @@
 """Sweep "what if?" variants of the default stair solve: does each converge and pass?
 
-Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list] [--set TABLE.KEY=VALUE] [--start RUN_DIR]`` (default: the first
+Run: ``python benchmarks/bench_whatif.py [NAME ...] [--wide] [--list] [--set TABLE.KEY=VALUE] [--start RUN_DIR]
+[--against DIR]`` (default: the first
 ten variants, ≈ 1 h on 2 cores with 0.2.0's body, two of them stopped by the 900 s limit;
 ``--wide`` adds the ten further from the seed's stair). Each variant is the shipped
 ``examples/stair_climb.toml`` itself or with one value changed as ``predyn solve --set`` changes
@@ -11,24 +12,28 @@ extensor moment (``summary.json``'s gait block), and the violated terms; then ho
 of the dynamic solve times (single cases move ±20–40 % with any change of IPOPT's path,
 so compare changes on these). ``--start RUN_DIR`` starts every variant from that earlier run
 (``predyn solve --start``), e.g. the default case's, instead of the built-in first guess.
+Each variant is solved in a fresh process. ``--against DIR``: a checkout of another version
+(e.g. ``git worktree add ../wt-060 v0.6.0``) solves each variant too, alternating with this one
+(other, this, other, this …, each on its own ``examples/stair_climb.toml``); the medians and
+sums of both and their ratios this / other are printed last.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
+import sys
 import tempfile
-import time
 from pathlib import Path
 
 from predyn.errors import InputError
 from predyn.model.human import build
 from predyn.model.io import model_to_toml
 from predyn.optim.option_check import check_solver_options
-from predyn.rundir import write_run
-from predyn.study import run_study
 from predyn.task.config import read_task
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from checkouts import run_in, their_copy  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "examples" / "stair_climb.toml"
@@ -82,6 +87,7 @@ def main() -> None:
                          "e.g. --set terms.torque_limits.node_stride=2")
     ap.add_argument("--start", metavar="RUN_DIR", type=Path,
                     help="start every variant from this earlier run's motion (predyn solve --start)")
+    ap.add_argument("--against", type=Path, help="a checkout of another predyn version, run alternating with this one")
     args = ap.parse_args()
     names = args.names or list(VARIANTS)[:None if args.wide else FIRST]
     if args.list:
@@ -95,28 +101,45 @@ def main() -> None:
         check_solver_options(common.solver, common.source)
     except InputError as exc:
         ap.error(str(exc))
-    times, passed = [], 0
+    if args.start is not None and args.against is not None:
+        ap.error("--start and --against: give one of them")
+    checkouts = {"this": (ROOT, DEFAULT)}  # label → (checkout, its default task file)
+    if args.against is not None:
+        old = args.against.resolve()
+        checkouts = {"other": (old, their_copy(old, DEFAULT, ROOT)), **checkouts}
+    done: dict[str, list[dict]] = {label: [] for label in checkouts}
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
-            task = read_task(DEFAULT, variant_overrides(name, Path(tmp)) + args.common)
-            start = time.perf_counter()
-            result = run_study(task, start=args.start)
-            wall = time.perf_counter() - start
-            write_run(result, Path(tmp) / "run")  # as `predyn solve` writes it: summary.json with its gait block
-            s = json.loads((Path(tmp) / "run" / "summary.json").read_text())
-        gait = s["gait"]
-        failing = [c.describe() for c in result.checks.values() if c.enabled and not c.ok]
-        rounds = " + ".join(str(r["iterations"]) for r in s["rounds"])
-        print(f"{name:26s} {s['solver_status']:28s} check {'passes' if s['check_ok'] else 'FAILS '}  "
-              f"its {rounds:24s} dynamic {s['solve_time_s']:6.1f} s  wall {wall:6.1f} s  "
-              f"effort {s['torque_effort']['value']:8.1f}  knee at strike {gait['at_strike_deg']['knee_flexion']:5.1f}°  "
-              f"stance knee extensor {gait['peak_moment_N_m_per_kg']['knee_extensor_stance']:4.2f} N·m/kg  "
-              f"{'; '.join(failing)}", flush=True)
-        times.append(s["solve_time_s"])
-        passed += bool(s["status"] == "optimal" and s["check_ok"])
-    print(f"{passed} of {len(times)} converge and pass; dynamic solve: median {statistics.median(times):.1f} s, "
-          f"sum {sum(times):.1f} s")
+            for label, (checkout, default) in checkouts.items():
+                run = run_in(checkout, default, variant_overrides(name, Path(tmp)) + args.common, summary=True,
+                             start=args.start)
+                done[label].append(run)
+                print(describe(f"{name} ({label})" if args.against else name, run, 34 if args.against else 26),
+                      flush=True)
+    medians = {}
+    for label, runs in done.items():
+        times = [r["dynamic"] for r in runs]
+        passed = sum(r["status"] == "optimal" and r["check_ok"] for r in runs)
+        medians[label] = statistics.median(times), sum(times)
+        print(f"{label + ': ' if args.against else ''}{passed} of {len(times)} converge and pass; dynamic solve: "
+              f"median {medians[label][0]:.1f} s, sum {medians[label][1]:.1f} s")
+    if "other" in medians:
+        (m_new, s_new), (m_old, s_old) = medians["this"], medians["other"]
+        print(f"ratio this / other: median {m_new / m_old:.3f}, sum {s_new / s_old:.3f}")
 
+
+def describe(name: str, run: dict, width: int = 26) -> str:
+    """One variant's line: status, the dense check, each round's iterations, times, effort, the
+    knee at its strike and its stance extensor peak, the violated terms."""
+    gait = run["gait"] or {}
+    knee = gait.get("at_strike_deg", {}).get("knee_flexion", float("nan"))
+    extensor = gait.get("peak_moment_N_m_per_kg", {}).get("knee_extensor_stance", float("nan"))
+    rounds = " + ".join(str(i) for i in run["rounds"]) or str(run["iterations"])
+    effort = run["torque_effort"] if run["torque_effort"] is not None else float("nan")
+    return (f"{name:{width}s} {run['solver_status']:28s} check {'passes' if run['check_ok'] else 'FAILS '}  "
+            f"its {rounds:24s} dynamic {run['dynamic']:6.1f} s  wall {run['wall']:6.1f} s  "
+            f"effort {effort:8.1f}  knee at strike {knee:5.1f}°  stance knee extensor {extensor:4.2f} N·m/kg  "
+            f"{'; '.join(run['failing'])}")
 
 if __name__ == "__main__":
     main()
