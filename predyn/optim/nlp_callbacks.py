@@ -75,7 +75,7 @@ class NodeDerivatives:
         self.block_rows = np.cumsum([0] + [len(b.picks) for b in blocks])
         self.n_g = int(self.block_rows[-1]) + g_rest.numel()
         self._cached_x: np.ndarray | None = None
-        self._cached: list[FirstOrder] = []
+        self._cached: tuple[list[FirstOrder], list[np.ndarray]] = ([], [])
         self._jacobian_pattern()
         self._hessian_pattern()
         for b in blocks:
@@ -124,27 +124,26 @@ class NodeDerivatives:
         self._rest_hess_flat = r_rest * self.n_x + c_rest
 
     # -- evaluation ------------------------------------------------------------------------
-    def _first_order(self, x: np.ndarray) -> list[FirstOrder]:
+    def _first_order(self, x: np.ndarray) -> tuple[list[FirstOrder], list[np.ndarray]]:
+        """Each block's :class:`FirstOrder` and rest_first's (f, ∇f, g, ∂g/∂x) at x, kept for the
+        last x: IPOPT asks for grad_f and jac_g at the same iterate."""
         if self._cached_x is None or not np.array_equal(self._cached_x, x):
             p = x.reshape(self.n_joint, self.n_ctrl).T
-            self._cached = [b.first_order(p) for b in self.blocks]
+            self._cached = [b.first_order(p) for b in self.blocks], self.rest_first(x)
             self._cached_x = x.copy()
         return self._cached
 
     def grad_f(self, args: list[np.ndarray]) -> list[np.ndarray]:
-        x = args[0]
-        f_rest, grad_rest, _, _ = self.rest_first(x)
+        firsts, (f_rest, grad_rest, _, _) = self._first_order(args[0])
         f, grad = float(f_rest[0]), grad_rest.copy()
-        for b, first in zip(self.blocks, self._first_order(x)):
+        for b, first in zip(self.blocks, firsts):
             fb, gb = b.objective(first)
             f += fb
             grad = grad + gb.ravel()
         return [np.array([f]), grad]
 
     def jac_g(self, args: list[np.ndarray]) -> list[np.ndarray]:
-        x = args[0]
-        _, _, g_rest, jac_rest = self.rest_first(x)
-        firsts = self._first_order(x)
+        firsts, (_, _, g_rest, jac_rest) = self._first_order(args[0])
         g = np.concatenate([b.picked_rows(first) for b, first in zip(self.blocks, firsts)] + [g_rest])
         values = [b.row_jacobians(first).ravel() for b, first in zip(self.blocks, firsts)]
         values.append(jac_rest)
@@ -154,7 +153,7 @@ class NodeDerivatives:
         x, _, lam_f, lam_g = args
         sigma = float(lam_f[0])
         total = np.zeros((self.n_joint, self.n_ctrl, self.n_joint, self.n_ctrl))
-        for b, first, lo, hi in zip(self.blocks, self._first_order(x), self.block_rows[:-1], self.block_rows[1:]):
+        for b, first, lo, hi in zip(self.blocks, self._first_order(x)[0], self.block_rows[:-1], self.block_rows[1:]):
             b.add_hessian(total, first, lam_g[lo:hi], sigma)
         total = total.ravel()
         (rest,) = self.rest_hessian(x, lam_f, lam_g[self.block_rows[-1]:])
