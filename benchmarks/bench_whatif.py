@@ -141,5 +141,6 @@ def describe(name: str, run: dict, width: int = 26) -> str:
             f"effort {effort:8.1f}  knee at strike {knee:5.1f}°  stance knee extensor {extensor:4.2f} N·m/kg  "
             f"{'; '.join(run['failing'])}")
 
+
 if __name__ == "__main__":
     main()

@@ -15,8 +15,8 @@ from pathlib import Path
 
 # argv: "summary" or "bare" (whether to write the run directory, as `predyn solve` does, and read
 # its summary.json), an earlier run directory to start from or "-", the task file, then its --set
-# items; prints one JSON line. Older versions lack
-# some of what is read here (the timing parts, the gait block), hence the getattr and .get
+# items; prints one JSON line. Older versions lack some of what is read here (the timing parts,
+# the gait block), hence the getattr and .get
 ONE_STUDY = """
 import json, sys, tempfile, time
 from pathlib import Path
