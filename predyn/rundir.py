@@ -100,6 +100,7 @@ def summary(result: StudyResult) -> dict:
         "body_mass": model.total_mass,
         "step_time": task.motion.step_time,
         "double_support_time": tr.plan.t_ds,
+        "heel_rise_time": tr.plan.heel_rise_time,
         "loads": tr.plan.carried.summary(),
         "config": task.raw,
         "overrides": list(task.overrides),

@@ -43,6 +43,14 @@ def pinned_index(n_ctrl: int, duration: float, pinned: float) -> int:
     return int(np.argmin(np.abs(breakpoints(n_ctrl, duration, pinned) - pinned)))
 
 
+def knot_after_pin(n_ctrl: int, duration: float, pinned: float, near: float) -> int | None:
+    """Index of the interior breakpoint after the pinned one nearest the time ``near`` (s), or
+    None when no interior breakpoint lies after the pinned one."""
+    u = breakpoints(n_ctrl, duration, pinned)
+    after = range(pinned_index(n_ctrl, duration, pinned) + 1, len(u) - 1)
+    return min(after, key=lambda j: abs(u[j] - near)) if after else None
+
+
 def knots(n_ctrl: int, duration: float, pinned: float | None = None) -> np.ndarray:
     """Clamped knot vector (n_ctrl + 4,) on [0, duration]."""
     inner = breakpoints(n_ctrl, duration, pinned)

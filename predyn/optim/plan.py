@@ -7,7 +7,10 @@ Phases of the step [0, T] (left foot strike → right foot strike):
   right foot's share of the ground reaction falls smoothly from 1 to 0.
 * ``ss``  t_ds < t < T: single support on the flat left foot; the right foot swings
   from tread 0 over edges 1 and 2 to tread 2.
-* ``strike`` t = T: the right forefoot strikes tread 2; the left foot is still flat.
+* ``rise`` t_rise < t < T, only with ``motion.heel_rise``: single support with the left
+  heel free to rise (the foot on its forefoot, its toe joint free again).
+* ``strike`` t = T: the right forefoot strikes tread 2; the left foot is still flat (or,
+  with ``motion.heel_rise``, on its forefoot).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 from predyn.dynamics.kinematics import link_poses, point_position
 from predyn.model.schema import Model
+from predyn.optim.bspline import breakpoints, knot_after_pin
 from predyn.optim.carried import CarriedLoads
 from predyn.optim.root import StanceRoot
 from predyn.task.config import StairTask
@@ -87,6 +91,27 @@ class StepPlan:
         return self.task.motion.double_support * self.step_time
 
     @cached_property
+    def heel_rise_index(self) -> int | None:
+        """Index of the B-spline breakpoint from which the leading heel may rise: the interior one
+        after the lift-off nearest ``motion.heel_rise`` × T (None: the heel stays down until T;
+        the task file's reader refuses a share with no such breakpoint)."""
+        share = self.task.motion.heel_rise
+        if share is None:
+            return None
+        return knot_after_pin(self.task.discretization.control_points, self.step_time, self.t_ds, share * self.step_time)
+
+    @property
+    def heel_rise_time(self) -> float | None:
+        """s: the instant from which the leading heel may rise (:attr:`heel_rise_index`), or None."""
+        if self.heel_rise_index is None:
+            return None
+        return float(breakpoints(self.task.discretization.control_points, self.step_time, self.t_ds)[self.heel_rise_index])
+
+    def lead_heel_down(self, kind: str) -> bool:
+        """Whether the leading foot stands flat, its heel held down, at a node kind."""
+        return kind == "ss" or (kind == "strike" and self.heel_rise_time is None)
+
+    @cached_property
     def stairs(self) -> StairGeometry:
         return geometry(self.task)
 
@@ -120,7 +145,10 @@ class StepPlan:
     def kind(self, t: float) -> str:
         if t <= self.t_ds + 1e-12:
             return "ds"
-        return "strike" if t >= self.step_time - 1e-12 else "ss"
+        if t >= self.step_time - 1e-12:
+            return "strike"
+        rise = self.heel_rise_time
+        return "rise" if rise is not None and t > rise + 1e-12 else "ss"
 
     def trailing_share(self, t: float) -> float:
         """Share of the ground reaction on the trailing foot: 1 at strike, 0 at its lift-off."""

@@ -4,7 +4,7 @@ The decision vector is ``x = vec(P)``, P of shape (n_ctrl, 49) stored column by 
 (all control points of joint DOF 6, then DOF 7, …): the 49 DOFs after the 6 global
 ones. At the N nodes t_k the joint profiles are ``J = B0 P``, ``J̇ = B1 P``, ``J̈ = B2 P``
 (B-spline basis matrices); the stance root (:mod:`predyn.optim.root`) adds the global
-DOFs that keep the leading foot's toes still. Each node kind (start, ds, ss, strike)
+DOFs that keep the leading foot's toes still. Each node kind (start, ds, ss, rise, strike)
 has one SX function of (q, q̇, q̈, share, margin_share, q_ref) → (rows, objective residuals), mapped
 over its nodes; the rows of all nodes, then symmetry and arm–leg coupling, make up g,
 and the residuals' weighted sum of squares the objective (plus the jerk term).
@@ -31,7 +31,7 @@ from predyn.optim.root import N_GLOBAL
 from predyn.optim.terms.linear import arm_corridor, control_point_bounds, coupling_rows, mirror_matrix, step_advance
 from predyn.task.config import StairTask
 
-KINDS = ("start", "ds", "ss", "strike")
+KINDS = ("start", "ds", "ss", "rise", "strike")
 # terms that hold a body still against a target: exact at the contact nodes, within their
 # ``tolerance`` at the others (:attr:`Transcription.contact_nodes`)
 HELD_TERMS = ("stance_contact", "box_grip")
@@ -361,7 +361,9 @@ class Transcription:
         """lbx, ubx: joint-angle limits on the control points (when the term is on), the shoulders'
         corridor of ``arm_range`` (when on); with
         stance contact on, the leading foot's toe joint is 0 (heel down, foot flat) from the
-        lift-off on: its control points from the knot there are fixed; with
+        lift-off on: its control points from the knot there are fixed — up to the heel rise
+        where the task has one (:attr:`~predyn.optim.plan.StepPlan.heel_rise_index`), after
+        which the toe joint may only bend the way that lifts the heel; with
         ``strike_knee_flexion`` on, the leading knee's first control point (its angle at the
         strike, t = 0) is at least ``min_deg``."""
         lo, hi = control_point_bounds(self.model, self.n_ctrl)
@@ -373,7 +375,9 @@ class Transcription:
         if "stance_contact" in self.enabled:
             flat = pinned_index(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
             toe = self.model.index(self.plan.root.link)  # the root link is the toe segment; its DOF the toe joint
-            lo[flat:, toe] = hi[flat:, toe] = 0.0
+            rising = self.n_ctrl if self.plan.heel_rise_index is None else self.plan.heel_rise_index + 3
+            lo[flat:rising, toe] = hi[flat:rising, toe] = 0.0
+            lo[rising:, toe] = np.maximum(lo[rising:, toe], 0.0)  # the heel up, not through the tread
         if "strike_knee_flexion" in self.enabled:  # the profiles start at their first control point
             knee = self.model.index(STRIKE_KNEE)
             least = self.task.terms["strike_knee_flexion"]["min_deg"]

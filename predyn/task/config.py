@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from predyn.errors import InputError
+from predyn.optim.bspline import knot_after_pin
 from predyn.task.loads import Loads, read_loads
 from predyn.task.overrides import with_overrides
 from predyn.tomlcheck import Table, load_toml
@@ -76,6 +77,7 @@ class Motion:
     double_support: float  # share of the step time with both feet loaded
     toe_setback: float  # m from the toe tip to the next riser
     step_width: float | None  # m between the feet's midlines; None: the model's hip width
+    heel_rise: float | None = None  # share of the step from which the stance heel may rise; None: down until T
 
 
 @dataclass(frozen=True)
@@ -216,8 +218,13 @@ def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
         double_support=mo.number("double_support", 0.3, low=0.02, high=0.6),
         toe_setback=mo.number("toe_setback", 0.04, low=0.0, high=0.2),
         step_width=mo.number("step_width", positive=True, high=0.6) if mo.has("step_width") else None,
+        heel_rise=mo.number("heel_rise", low=0.0, high=1.0) if mo.has("heel_rise") else None,
     )
     mo.raw("step_width", None)
+    mo.raw("heel_rise", None)
+    if motion.heel_rise is not None and not motion.double_support < motion.heel_rise < 1.0:
+        raise mo.fail(f"{motion.heel_rise!r} must lie after the double support ({motion.double_support!r}) "
+                      "and before the strike (1)", "heel_rise")
     mo.done()
 
     so = root.table("solver", {})
@@ -250,6 +257,11 @@ def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
         refine=di.integer("refine", grid_defaults.refine, low=0, high=10),
     )
     di.done()
+    if motion.heel_rise is not None and knot_after_pin(disc.control_points, motion.step_time,
+                                                       motion.double_support * motion.step_time,
+                                                       motion.heel_rise * motion.step_time) is None:
+        raise mo.fail(f"with {disc.control_points} control points no B-spline knot lies between the lift-off "
+                      "and the strike; use more control points or no heel rise", "heel_rise")
 
     ob = root.table("objective", {})
     objective = Objective(smoothness=ob.number("smoothness", Objective().smoothness, low=0.0, high=1.0),

@@ -52,9 +52,9 @@ def add_stair_avoidance(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
     the strike (t = T) the cylinders hold too, so the swing cannot end inside one (a heel
     overhanging edge 2 would otherwise meet it only between the last nodes); the forefoot
     then stands on its tread, which the contact rows hold."""
-    if b.kind not in ("ss", "strike"):
+    if b.kind not in ("ss", "rise", "strike"):
         return
-    if b.kind == "ss":
+    if b.kind != "strike":
         for point in SOLE:
             p = b.point(f"{point}_{TRAIL}")
             b.add("stair_avoidance", f"{point}_{TRAIL}|treads", p[2] - smooth_stair_height(p[0], plan), 0.0,

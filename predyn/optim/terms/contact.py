@@ -2,8 +2,9 @@
 and ground penetration on each step's own level.
 
 The leading foot's toe segment is the root of the body (:mod:`predyn.optim.root`) and its
-heel is held down by fixed control points of its toe joint: its rows are exact by
-construction, so they are checked but left out of the NLP (they would be constant rows).
+heel is held down by fixed control points of its toe joint (in single support, up to the
+heel rise where the task has one): its rows are exact by construction, so they are checked
+but left out of the NLP (they would be constant rows).
 """
 
 from __future__ import annotations
@@ -15,15 +16,14 @@ from predyn.optim.plan import (AXES, FOREFOOT_CONTACT, FOREFOOT_REST, HEEL_CONTA
                                SOLE, STRIKE_TREAD, TRAIL, TRAIL_TREAD, StepPlan)
 
 
-def contact_sets(kind: str) -> list[tuple[str, int, bool, str]]:
+def contact_sets(plan: StepPlan, kind: str) -> list[tuple[str, int, bool, str]]:
     """(foot, tread, flat?, term) of every foot held on a tread at a node kind."""
     if kind == "start":
         return [(LEAD, LEAD_TREAD, False, "initial_placement"), (TRAIL, TRAIL_TREAD, False, "initial_placement")]
     if kind == "ds":
         return [(LEAD, LEAD_TREAD, False, "stance_contact"), (TRAIL, TRAIL_TREAD, False, "stance_contact")]
-    if kind == "ss":
-        return [(LEAD, LEAD_TREAD, True, "stance_contact")]
-    return [(LEAD, LEAD_TREAD, True, "stance_contact"), (TRAIL, STRIKE_TREAD, False, "foot_strike")]
+    lead = [(LEAD, LEAD_TREAD, plan.lead_heel_down(kind), "stance_contact")]
+    return lead if kind in ("ss", "rise") else lead + [(TRAIL, STRIKE_TREAD, False, "foot_strike")]
 
 
 def implied_by_symmetry(kind: str, foot: str | None = None) -> bool:
@@ -36,7 +36,7 @@ def implied_by_symmetry(kind: str, foot: str | None = None) -> bool:
 
 def add_contacts(b: NodeBuilder, plan: StepPlan) -> None:
     """Equalities that hold each foot in contact at its target (m)."""
-    for foot, tread, flat, term in contact_sets(b.kind):
+    for foot, tread, flat, term in contact_sets(plan, b.kind):
         target = plan.target(foot, tread)
         nlp = foot != ROOT_FOOT and not (b.symmetric and implied_by_symmetry(b.kind, foot))
         for point, axes in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ()):
@@ -73,12 +73,12 @@ def add_ground_penetration(b: NodeBuilder, plan: StepPlan, params: dict) -> None
     """Sole points stay above their foot's own step level (m); the swinging foot keeps above
     the step it left. Points whose height the contact rows fix are constrained only at the
     nodes where the contact rows are not enforced."""
-    held = {f"{p}_{foot}" for foot, _, flat, _ in contact_sets(b.kind)
+    held = {f"{p}_{foot}" for foot, _, flat, _ in contact_sets(plan, b.kind)
             for p, _ in FOREFOOT_CONTACT + (HEEL_CONTACT if flat else ())}
-    levels = {foot: tread for foot, tread, _, _ in contact_sets(b.kind)}
+    levels = {foot: tread for foot, tread, _, _ in contact_sets(plan, b.kind)}
     for foot in (LEAD, TRAIL):
         z = plan.stairs.tread_height(levels.get(foot, TRAIL_TREAD))
-        flat = any(f == foot and fl for f, _, fl, _ in contact_sets(b.kind))
+        flat = any(f == foot and fl for f, _, fl, _ in contact_sets(plan, b.kind))
         for point in SOLE:
             name = f"{point}_{foot}"
             fixed = name in held or flat or _fixed_by_contact(point, foot, held)

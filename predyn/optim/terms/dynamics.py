@@ -13,11 +13,12 @@ from predyn.optim.plan import LEAD, LEAD_TREAD, TRAIL, TRAIL_TREAD, StepPlan
 STRENGTH_BLEND = 1.0  # N·m: how near τ = 0 the effort's strength turns from one direction's to the other's
 
 
-def loaded_feet(kind: str) -> list[tuple[str, int, str]]:
-    """(foot, tread, support region) of each foot the ground pushes at a node kind."""
+def loaded_feet(plan: StepPlan, kind: str) -> list[tuple[str, int, str]]:
+    """(foot, tread, support region) of each foot the ground pushes at a node kind: the forefoot
+    of a foot whose heel is free, the whole sole of a flat one."""
     if kind in ("start", "ds"):
         return [(LEAD, LEAD_TREAD, "forefoot"), (TRAIL, TRAIL_TREAD, "forefoot")]
-    return [(LEAD, LEAD_TREAD, "full")]
+    return [(LEAD, LEAD_TREAD, "full" if plan.lead_heel_down(kind) else "forefoot")]
 
 
 def foot_shares(plan: StepPlan, kind: str, share) -> list[tuple[str, int, object, object]]:
@@ -27,7 +28,7 @@ def foot_shares(plan: StepPlan, kind: str, share) -> list[tuple[str, int, object
     the rest; both forces are parallel, and foot k's centre of pressure is its reference
     point c_k shifted as much as the shared one: d_k = c_k − Σ_j s_j c_j (DESIGN §2).
     """
-    feet = loaded_feet(kind)
+    feet = loaded_feet(plan, kind)
     if len(feet) == 1:
         return [(feet[0][0], feet[0][1], 1.0, ca.DM.zeros(3, 1))]
     c_lead = ca.DM(plan.cop_reference(LEAD, LEAD_TREAD))
@@ -131,7 +132,7 @@ def add_zmp(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
     w = plan.supported_weight
     b.add("zmp", "normal_force", force[2] / w, params["min_normal_force"], params["max_normal_force"],
           margin=params["normal_force_margin"], unit="× body weight")
-    feet = loaded_feet(b.kind)
+    feet = loaded_feet(plan, b.kind)
     for load, (foot, tread, region) in zip(b.loads, feet):
         fz = force[2]
         cx, cy = b.cop_offset(load)
