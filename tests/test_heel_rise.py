@@ -53,8 +53,9 @@ def test_the_heel_rises_from_the_knot_nearest_the_share(rising):
     assert plan.t_ds < plan.heel_rise_time < plan.step_time and plan.heel_rise_time in u
     assert plan.heel_rise_time == min(u[(u > plan.t_ds) & (u < plan.step_time)], key=lambda t: abs(t - 0.4))
     kinds = dict(zip(rising.times, rising.kinds))
-    assert {k for t, k in kinds.items() if plan.t_ds < t <= plan.heel_rise_time} == {"ss"}
-    assert {k for t, k in kinds.items() if plan.heel_rise_time < t < plan.step_time} == {"rise"}
+    assert {k for t, k in kinds.items() if plan.t_ds < t < plan.heel_rise_time} == {"ss"}
+    # from the knot on: the centre of pressure, continuous in time, cannot jump onto the forefoot after it
+    assert {k for t, k in kinds.items() if plan.heel_rise_time <= t < plan.step_time} == {"rise"}
     assert kinds[plan.step_time] == "strike"
 
 
@@ -91,7 +92,9 @@ def test_a_rising_heel_is_pushed_on_its_forefoot_and_kept_above_its_tread(flat, 
     assert "heel_l.z" in labels(flat, "ss", "stance_contact") and "heel_l.z" not in labels(rising, "rise", "stance_contact")
     heel_rows = [r for r in rising.builders["rise"].rows if r.term == "ground_penetration" and r.label.startswith("heel")
                  and r.label.endswith("_l")]
-    assert heel_rows and all(r.nlp for r in heel_rows)
+    assert heel_rows and all(r.nlp and r.between_only for r in heel_rows)  # at the knot, a contact node, still down
+    knot = int(np.argmin(np.abs(rising.times - rising.plan.heel_rise_time)))
+    assert knot in rising.contact_nodes and rising.kinds[knot] == "rise"
     assert not any(r.nlp for r in flat.builders["ss"].rows if r.term == "ground_penetration" and r.label.endswith("_l"))
 
 

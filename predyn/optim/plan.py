@@ -7,8 +7,8 @@ Phases of the step [0, T] (left foot strike → right foot strike):
   right foot's share of the ground reaction falls smoothly from 1 to 0.
 * ``ss``  t_ds < t < T: single support on the flat left foot; the right foot swings
   from tread 0 over edges 1 and 2 to tread 2.
-* ``rise`` t_rise < t < T, only with ``motion.heel_rise``: single support with the left
-  heel free to rise (the foot on its forefoot, its toe joint free again).
+* ``rise`` t_rise ≤ t < T, only with ``motion.heel_rise``: single support with the left
+  heel unloaded and free to rise (the foot on its forefoot, its toe joint free again).
 * ``strike`` t = T: the right forefoot strikes tread 2; the left foot is still flat (or,
   with ``motion.heel_rise``, on its forefoot).
 """
@@ -147,8 +147,8 @@ class StepPlan:
             return "ds"
         if t >= self.step_time - 1e-12:
             return "strike"
-        rise = self.heel_rise_time
-        return "rise" if rise is not None and t > rise + 1e-12 else "ss"
+        rise = self.heel_rise_time  # from its knot on: the centre of pressure, continuous in t, is on the forefoot there
+        return "rise" if rise is not None and t >= rise - 1e-12 else "ss"
 
     def trailing_share(self, t: float) -> float:
         """Share of the ground reaction on the trailing foot: 1 at strike, 0 at its lift-off."""
