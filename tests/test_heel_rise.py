@@ -19,7 +19,7 @@ import pytest
 
 from predyn.cli import main
 from predyn.model.io import load_model
-from predyn.optim.bspline import breakpoints
+from predyn.optim.bspline import DEGREE, breakpoints
 from predyn.optim.root import N_GLOBAL
 from predyn.optim.transcription import Transcription
 from predyn.task.config import Discretization, read_task
@@ -65,7 +65,7 @@ def test_without_it_the_kinds_and_bounds_are_the_seeds(flat, rising):
     first = int(np.flatnonzero(hi == 0.0)[0])
     assert np.all(lo[first:] == 0.0) and np.all(hi[first:] == 0.0)  # flat from the lift-off to the strike
     lo_r, hi_r = (rising.control_points(b)[:, toe_column(rising)] for b in rising.bounds())
-    rising_from = rising.plan.heel_rise_index + 3  # the first control point whose support starts at the knot
+    rising_from = rising.plan.heel_rise_index + DEGREE  # the first control point whose support starts at the knot
     assert np.all(hi_r[first:rising_from] == 0.0) and np.all(lo_r[rising_from:] == 0.0)
     assert np.all(hi_r[rising_from:] == hi[0]) and rising_from < len(hi_r)  # free up to the joint's range
 

@@ -22,7 +22,7 @@ import numpy as np
 from predyn.errors import InputError
 from predyn.model.schema import Model
 from predyn.optim import terms
-from predyn.optim.bspline import basis, breakpoints, pinned_index
+from predyn.optim.bspline import DEGREE, basis, breakpoints, pinned_index
 from predyn.optim.derivatives import NodeBlock, NodeKindDerivatives
 from predyn.optim.nlp_callbacks import derivative_functions
 from predyn.optim.node import REFINED_MARGIN_SHARE, NodeBuilder, NodeFunctions, Row
@@ -375,7 +375,8 @@ class Transcription:
         if "stance_contact" in self.enabled:
             flat = pinned_index(self.n_ctrl, self.plan.step_time, self.plan.t_ds)
             toe = self.model.index(self.plan.root.link)  # the root link is the toe segment; its DOF the toe joint
-            rising = self.n_ctrl if self.plan.heel_rise_index is None else self.plan.heel_rise_index + 3
+            # the first control point whose support starts at the heel-rise knot
+            rising = self.n_ctrl if self.plan.heel_rise_index is None else self.plan.heel_rise_index + DEGREE
             lo[flat:rising, toe] = hi[flat:rising, toe] = 0.0
             lo[rising:, toe] = np.maximum(lo[rising:, toe], 0.0)  # the heel up, not through the tread
         if "strike_knee_flexion" in self.enabled:  # the profiles start at their first control point
