@@ -100,7 +100,7 @@ class StepPlan:
             return None
         return knot_after_pin(self.task.discretization.control_points, self.step_time, self.t_ds, share * self.step_time)
 
-    @property
+    @cached_property
     def heel_rise_time(self) -> float | None:
         """s: the instant from which the leading heel may rise (:attr:`heel_rise_index`), or None."""
         if self.heel_rise_index is None:

@@ -218,7 +218,7 @@ def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
         double_support=mo.number("double_support", 0.3, low=0.02, high=0.6),
         toe_setback=mo.number("toe_setback", 0.04, low=0.0, high=0.2),
         step_width=mo.number("step_width", positive=True, high=0.6) if mo.has("step_width") else None,
-        heel_rise=mo.number("heel_rise", low=0.0, high=1.0) if mo.has("heel_rise") else None,
+        heel_rise=mo.number("heel_rise") if mo.has("heel_rise") else None,  # range checked below (after double_support)
     )
     mo.raw("step_width", None)
     mo.raw("heel_rise", None)
