@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from pinref import PinTwin
@@ -33,6 +34,17 @@ REDUCED = ["discretization.control_points=8", "discretization.nodes=11", "discre
 def set_args(items: list[str]) -> list[str]:
     """``--set ITEM`` for each item."""
     return [arg for item in items for arg in ("--set", item)]
+
+
+def run_files(out: Path) -> tuple[dict, object, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A run directory's summary, model (model.toml) and its stride: time, angles, velocities and
+    active torques (torques.csv), in the model's DOF order."""
+    model = load_model(out / "model.toml")
+    names = model.dof_names
+    t, q = read_dof_table(out / "motion.csv", names)
+    _, qd = read_dof_table(out / "velocities.csv", names)
+    _, tau = read_dof_table(out / "torques.csv", names)
+    return json.loads((out / "summary.json").read_text()), model, t, q, qd, tau
 
 
 @pytest.fixture(scope="module", params=sorted(p.name for p in EXAMPLES.glob("*.toml")))
@@ -169,12 +181,8 @@ def test_capacity_is_the_active_torque_over_the_strength_of_the_files(run):
     """capacity.csv and summary.json's capacity, recomputed from motion.csv, velocities.csv,
     torques.csv and the run's model.toml: |τ| over the strength in τ's direction."""
     _, out, _, _ = run
-    summary = json.loads((out / "summary.json").read_text())
-    model = load_model(out / "model.toml")
+    summary, model, t, q, qd, tau = run_files(out)
     names = model.dof_names
-    t, q = read_dof_table(out / "motion.csv", names)
-    _, qd = read_dof_table(out / "velocities.csv", names)
-    _, tau = read_dof_table(out / "torques.csv", names)
     header = (out / "capacity.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "time" and "knee_flexion_l" in header and "pelvis_tx" not in header
     _, shares = read_dof_table(out / "capacity.csv", header[1:])
@@ -185,6 +193,45 @@ def test_capacity_is_the_active_torque_over_the_strength_of_the_files(run):
     assert summary["capacity"]["dofs"]["knee_flexion_l"]["strength"] == "surface"
     report = (out / "report.html").read_text()
     assert "Demand as a share of strength" in report and peak["dof"] in report
+
+
+def test_joint_powers_and_the_energy_balance_of_the_files(run):
+    """powers.csv is each joint's net moment (torques.csv + passive_torques.csv) times its velocity;
+    summary.json's work adds up, and the joints' net work with the ground's and the loads' is the
+    body's energy gain over the stride, twice that of the first step (the second mirrors it), its
+    kinetic and potential energy from Pinocchio on the run's model.urdf — whether or not the short
+    solve met its constraints."""
+    _, out, _, _ = run
+    summary, model, t, q, qd, tau = run_files(out)
+    names = model.dof_names
+    if (out / "passive_torques.csv").exists():
+        tau = tau + read_dof_table(out / "passive_torques.csv", names)[1]
+    header = (out / "powers.csv").read_text().splitlines()[0].split(",")
+    joints = [d.name for d in model.dofs if d.actuated]
+    assert header == ["time", *joints]
+    _, power = read_dof_table(out / "powers.csv", joints)
+    cols = [names.index(n) for n in joints]
+    np.testing.assert_allclose(power, tau[:, cols] * qd[:, cols], rtol=1e-12, atol=1e-9)
+    work = summary["work"]
+    assert work["total"]["positive"] == pytest.approx(sum(w["positive"] for w in work["dofs"].values()))
+    assert work["total"]["net"] == pytest.approx(work["total"]["positive"] + work["total"]["negative"])
+    first = t <= summary["step_time"] + 1e-9  # the peaks of a side over the stride: its and its twin's first step
+    knees = power[first][:, [joints.index("knee_flexion_l"), joints.index("knee_flexion_r")]]
+    for side in ("knee_flexion_l", "knee_flexion_r"):
+        assert work["dofs"][side]["peak_generation_W"] == pytest.approx(max(np.max(knees), 0.0))
+        assert work["dofs"][side]["peak_absorption_W"] == pytest.approx(min(np.min(knees), 0.0))
+    assert set(work["external"]) == ({"ground", "loads"} if (out / "loads.csv").exists() else {"ground"})
+    twin = PinTwin(model, urdf=(out / "model.urdf").read_text())
+    k = int(np.argmin(np.abs(t - summary["step_time"])))
+
+    def energy(i: int) -> float:
+        at, v = twin.vec(q[i]), twin.vec(qd[i])
+        return pin.computeKineticEnergy(twin.pm, twin.pd, at, v) + pin.computePotentialEnergy(twin.pm, twin.pd, at)
+
+    gain = 2 * (energy(k) - energy(0))
+    assert work["total"]["net"] + sum(work["external"].values()) == pytest.approx(gain, rel=1e-3)
+    weight = model.total_mass * np.linalg.norm(model.gravity)  # the nominal gain: two risers
+    assert work["potential_energy_gain"] == pytest.approx(2 * weight * summary["stairs"]["step_height"])
 
 
 def test_progress_says_each_phase_and_the_outcome(run):
