@@ -19,7 +19,7 @@ PEAKS_FILE = Path(__file__).resolve().parent / "data" / "people" / "stair_ascent
 # the shipped curves table (``predyn people --curves``): healthy adults stepping up, mean ± SD over the
 # cycle (Bovi et al. 2011's electronic addendum, derived by scripts/people_curves.py; its README.md)
 CURVES_FILE = PEAKS_FILE.with_name("stair_ascent_curves.csv")
-# quantity: (DOF, "angle" or "moment", title)
+# quantity: (DOF, "angle", "moment" or "power", title)
 QUANTITIES = {
     "hip_flexion": ("hip_flexion_l", "angle", "hip flexion"),
     "knee_flexion": ("knee_flexion_l", "angle", "knee flexion"),
@@ -32,12 +32,16 @@ QUANTITIES = {
     "pelvis_roll": ("pelvis_rx", "angle", "pelvis roll"),
     "pelvis_tilt": ("pelvis_ry", "angle", "pelvis tilt"),
     "pelvis_rotation": ("pelvis_rz", "angle", "pelvis rotation"),
+    "hip_power": ("hip_flexion_l", "power", "hip power (sagittal)"),
+    "knee_power": ("knee_flexion_l", "power", "knee power"),
+    "ankle_power": ("ankle_dorsiflexion_l", "power", "ankle power (sagittal)"),
 }
+UNITS = {"angle": "deg", "moment": "N·m/kg", "power": "W/kg"}
 MEASURES = ("at_strike", "max_stance", "min_stance", "max", "min")
 
 
 def unit(quantity: str) -> str:
-    return "deg" if QUANTITIES[quantity][1] == "angle" else "N·m/kg"
+    return UNITS[QUANTITIES[quantity][1]]
 
 
 @dataclass(frozen=True)

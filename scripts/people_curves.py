@@ -37,6 +37,11 @@ What it takes and does (docs/people.md, "Sources", says the same):
   protocol's pelvis frame (about 9 deg forward in level walking), not predyn's: not aligned;
 * the moments (N·m/kg) as given: hip and knee extensor +, hip abductor +, ankle plantarflexor +
   (checked: level walking's late-stance ankle peak and its stance hip abductor moment are positive);
+* the joint powers (W/kg, generation +) as given, after checking what they are: on level walking
+  each joint's mean power curve is the mean extensor (plantarflexor) moment times the mean
+  extension (plantarflexion) velocity of the sagittal angle, the cycle's duration from the
+  Parameters sheet's cadence (correlation above 0.99 at the hip, knee and ankle; the hip's
+  frontal-plane product added makes it worse): they are the sagittal powers;
 * every ``--step`` % of the cycle (the spreadsheet's own points; nothing interpolated).
 """
 
@@ -62,7 +67,13 @@ TAKE = {
     "pelvis_roll": ("Joint Rotations", "Pelvic Up/Down Obliquity", 1.0),
     "pelvis_tilt": ("Joint Rotations", "Pelvic Ant/Posterior Tilt", -1.0),
     "pelvis_rotation": ("Joint Rotations", "Pelvic Int/External Rotation", -1.0),
+    "hip_power": ("Joint Power", "Hip", 1.0),
+    "knee_power": ("Joint Power", "Knee", 1.0),
+    "ankle_power": ("Joint Power", "Ankle", 1.0),
 }
+# joint power: (angle, moment) whose product it is in the sagittal plane (checked by sagittal_power_check)
+SAGITTAL = {"Hip": ("Hip Flex/Extension", "Hip Ext/Flexion"), "Knee": ("Knee Flex/Extension", "Knee Ext/Flexion"),
+            "Ankle": ("Ankle Dorsi/Plantarflexion", "Ankle Dorsi/Plantarflexion")}
 FOOT_FLAT = {"Ascending": (20, 40), "Natural": (15, 30)}  # % of the cycle, single support, foot flat
 
 
@@ -125,6 +136,25 @@ def ankle_shift(book: Book, task: str) -> float:
     return float(np.mean(-shank - ankle))
 
 
+def sagittal_power_check(book: Book, task: str = "Natural") -> list[str]:
+    """Exit unless each joint's mean power curve of ``task`` is, to a correlation of 0.99, its mean
+    sagittal moment times its mean sagittal velocity (the means' product, not the product's mean);
+    the notes saying so."""
+    cadence = book.parameter("Cadence [steps / min]", task=task)[0]
+    cycle_s = 2 * 60.0 / cadence
+    notes = []
+    for joint, (angle, moment) in SAGITTAL.items():
+        velocity = np.gradient(np.radians(book.mean(angle, task)), cycle_s / 100.0)
+        product = -book.band("Joint Moments", moment, task=task)[2] * velocity
+        power = book.band("Joint Power", joint, task=task)[2]
+        r = float(np.corrcoef(power, product)[0, 1])
+        if r < 0.99:
+            sys.exit(f"{task}: the {joint} power is not the sagittal moment times velocity (r = {r:.3f})")
+        notes.append(f"{joint.lower()}_power: the spreadsheet's {joint} power; on level walking it is the mean "
+                     f"sagittal moment times the mean sagittal velocity (r = {r:.4f}, cycle {cycle_s:.2f} s)")
+    return notes
+
+
 def derive(book: Book, step: int) -> tuple[list[str], np.ndarray, list[str]]:
     notes = []
     shift = ankle_shift(book, TASK)
@@ -152,6 +182,7 @@ def derive(book: Book, step: int) -> tuple[list[str], np.ndarray, list[str]]:
                  "positive: their signs are not what this script assumes")
     notes.append("pelvis_rotation: the spreadsheet's internal rotation (the ipsilateral side forward, + at level "
                  "walking's strike) negated: predyn's pelvis_rz, + turning the pelvis to the left (right side forward)")
+    notes += sagittal_power_check(book)
     header, columns = ["cycle_pct"], []
     for quantity, (sheet, variable, sign) in TAKE.items():
         cycle, lower, mean, upper = book.band(sheet, variable)
@@ -189,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         "# aged 22-72, task Ascending) of Bovi G, Rabuffetti M, Mazzoleni P, Ferrarin M (2011) Gait Posture",
         "# 33(1):6-13, doi:10.1016/j.gaitpost.2010.08.009. Angles deg (flexion, dorsiflexion, adduction, ipsilateral",
         "# pelvis up, pelvis forward, pelvis turned to the left +), moments N·m/kg (hip, knee extensor, hip abductor",
-        "# and ankle plantarflexor +).",
+        "# and ankle plantarflexor +), sagittal joint powers W/kg (generation +).",
         f"# Every {args.step} % of the cycle; SD = half the spreadsheet's mean ± SD band. Ipsilateral foot off at "
         f"{off:.1f} ± {off_sd:.1f} % (its Cycle Events sheet).",
         f"# The task is a step-up, not step-over-step climbing: one step is {step_share[0]:.1f} ± {step_share[1]:.1f} % of "

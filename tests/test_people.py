@@ -111,6 +111,33 @@ def test_shipped_curves_frontal_and_transverse_planes_of_the_stance():
     assert np.max(np.abs(mean["pelvis_rotation"])) < 6.0
 
 
+def test_shipped_curves_powers_of_stepping_up():
+    """Bovi et al.'s sagittal joint powers read as a step-up: the knee generates most of the energy
+    early in stance (its extensors lifting the body onto the step), the ankle at the push-off late
+    in stance, the hip less than either; each power is the moment times a velocity, so it is small
+    where the joint hardly moves (the knee's in the swing is within ±0.5 W/kg)."""
+    curves = read_curves(CURVES_FILE)
+    cycle, mean = curves.cycle, curves.mean
+    knee, ankle, hip = mean["knee_power"], mean["ankle_power"], mean["hip_power"]
+    assert 10 <= cycle[np.argmax(knee)] <= 30 and np.max(knee) > 1.5
+    assert 50 <= cycle[np.argmax(ankle)] <= 70 and np.max(ankle) > 1.0
+    assert np.max(hip) < min(np.max(knee), np.max(ankle))
+    assert np.max(np.abs(knee[cycle >= 75])) < 0.5
+
+
+def test_powers_are_net_moment_times_velocity(tmp_path):
+    """hip, knee and ankle power: (τ + τ_passive) q̇ / m of the flexion / dorsiflexion DOF, in W/kg."""
+    path = fake_run(tmp_path / "run")
+    (path / "passive_torques.csv").write_text((path / "torques.csv").read_text())
+    run = read_run(path)
+    _, values = run_curves(run)
+    for quantity, dof in (("hip_power", "hip_flexion_l"), ("knee_power", "knee_flexion_l"),
+                          ("ankle_power", "ankle_dorsiflexion_l")):
+        net = 2 * run.column(run.torques, dof)
+        np.testing.assert_allclose(values[quantity], net * run.column(run.velocities, dof) / run.body_mass)
+    assert not np.allclose(values["knee_power"], 0.0)
+
+
 def test_frontal_and_transverse_quantities_read_their_own_dofs(run):
     """hip adduction and pelvis rotation are the DOFs' angles in degrees, the abductor moment minus the
     adduction DOF's torque over the body mass (an internal abductor moment balances an adducting load)."""

@@ -1,6 +1,6 @@
-"""A run beside healthy adults climbing stairs: the left leg's sagittal angles and moments, its
-hip's adduction and abductor moment, and the pelvis's roll, tilt and rotation over the leg's
-cycle, against published values.
+"""A run beside healthy adults climbing stairs: the left leg's sagittal angles, moments and
+powers, its hip's adduction and abductor moment, and the pelvis's roll, tilt and rotation over
+the leg's cycle, against published values.
 
 The left leg's cycle runs from its strike (t = 0) to its next one (t = 2T), in % of 2T; it
 stands until its lift-off at T + t_ds. Angles are in degrees with predyn's signs (flexion,
@@ -8,7 +8,9 @@ dorsiflexion, adduction +; ``pelvis_rx`` roll, left side up +; ``pelvis_ry`` til
 ``pelvis_rz`` rotation, turned to the left +). Moments are net internal joint moments per kg of
 body mass (N·m/kg), extensor (hip, knee), abductor (hip) and plantarflexor (ankle) positive:
 −(τ + τ_passive) / m of the flexion / adduction / dorsiflexion DOF, τ_passive from
-``passive_torques.csv`` where the run has one.
+``passive_torques.csv`` where the run has one. Powers are the net moment of the flexion /
+dorsiflexion DOF times its angular velocity per kg (W/kg, + where the joint generates energy):
+(τ + τ_passive) q̇ / m, the sagittal joint power of gait analysis.
 
 Two references: the published values predyn ships (``predyn/data/people/stair_ascent_peaks.csv``:
 a quantity's value at the strike, or its stance or cycle extreme, mean ± SD), and a table of
@@ -66,10 +68,19 @@ def run_curves(run: Run) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     missing = [d for d, _, _ in QUANTITIES.values() if d not in run.dof_names]
     if missing:
         raise InputError(str(run.path / "summary.json"), "dofs", f"no DOF {missing[0]!r}: not predyn's human")
+    velocity_time, qd = run.velocities
+    if velocity_time.shape != time.shape or not np.allclose(velocity_time, time):
+        raise InputError(str(run.path / "velocities.csv"), "time", "its sample times are not those of motion.csv")
     col = {name: k for k, name in enumerate(run.dof_names)}
     curves = {}
     for quantity, (dof, kind, _) in QUANTITIES.items():
-        curves[quantity] = np.degrees(q[:, col[dof]]) if kind == "angle" else -tau[:, col[dof]] / run.body_mass
+        j = col[dof]
+        if kind == "angle":
+            curves[quantity] = np.degrees(q[:, j])
+        elif kind == "moment":
+            curves[quantity] = -tau[:, j] / run.body_mass
+        else:  # power
+            curves[quantity] = tau[:, j] * qd[:, j] / run.body_mass
     return 100.0 * (time - time[0]) / (2 * run.step_time), curves
 
 

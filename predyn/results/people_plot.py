@@ -1,4 +1,4 @@
-"""``predyn people``'s figure (PNG): each run's left-leg sagittal angles and moments, its hip's
+"""``predyn people``'s figure (PNG): each run's left-leg sagittal angles, moments and powers, its hip's
 adduction and abductor moment, and its pelvis roll, tilt and rotation over the leg's cycle, beside people's mean ± SD band where a curves table
 was given and the published values (:mod:`predyn.results.people`) in black.
 
@@ -28,6 +28,7 @@ WORDS = {"at_strike": "at strike", "max_stance": "stance peak", "min_stance": "s
          "min": "least"}
 PANELS = (("hip_flexion", "knee_flexion", "ankle_dorsiflexion"),
           ("hip_extensor_moment", "knee_extensor_moment", "ankle_plantarflexor_moment"),
+          ("hip_power", "knee_power", "ankle_power"),
           ("hip_adduction", "hip_abductor_moment"),
           ("pelvis_roll", "pelvis_tilt", "pelvis_rotation"))
 
@@ -58,9 +59,9 @@ def _draw_peaks(ax, peaks: Sequence[Peak], quantity: str, stance: float) -> None
 
 def plot_people(runs: Sequence[Run], labels: Sequence[str], table: Sequence[tuple[str, Sequence[Row]]],
                 peaks: Sequence[Peak], curves: Curves | None, path: Path) -> None:
-    """4 × 3 panels (sagittal angles, sagittal moments, the hip's frontal plane, pelvis) of every run
+    """5 × 3 panels (sagittal angles, moments and powers, the hip's frontal plane, pelvis) of every run
     against people, in one PNG."""
-    fig, axes = plt.subplots(4, 3, figsize=(14, 14.5), sharex=True)
+    fig, axes = plt.subplots(len(PANELS), 3, figsize=(14, 18), sharex=True)
     stance = stance_share(runs[0])
     drawn = [run_curves(run) for run in runs]  # (cycle, curves) of each run
     for row, quantities in enumerate(PANELS):
@@ -83,9 +84,11 @@ def plot_people(runs: Sequence[Run], labels: Sequence[str], table: Sequence[tupl
             ax.axvline(stance, color="0.6", ls="--", lw=0.8)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=6, loc="best")
-    axes[2, 2].axis("off")
-    for ax in axes[3]:
+    for row, quantities in enumerate(PANELS):
+        for ax in axes[row, len(quantities):]:
+            ax.axis("off")
+    for ax in axes[-1]:
         ax.set_xlabel("% of the left leg's cycle (strike to strike; dashed: its lift-off)")
     fig.suptitle("stair ascent: predyn beside healthy adults (published values in black)", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.985))
     save_png(fig, path)
