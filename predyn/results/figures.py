@@ -1,6 +1,7 @@
 """The figures a "what if?" comparison reads off each run: effort, peak and RMS torques of
 the major joints, their peak demand as a share of their strength (:mod:`predyn.results.capacity`),
-the ground's peak push and the knee at the strike.
+the joints' positive work over the stride (:mod:`predyn.results.power`), the ground's peak push
+and the knee at the strike.
 
 All computed from the run directory's own files (``torques.csv``, ``contacts.csv``,
 ``motion.csv``, ``velocities.csv``, ``summary.json``, the run's model), over the whole stride (t = 0 … 2T); a joint's figure is
@@ -13,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from predyn.gait import vertical_force
+from predyn.results.power import step_work, stride_work
 from predyn.results.run import Run
 
 # figure group → the DOFs it takes the largest of
@@ -24,6 +26,7 @@ JOINTS: dict[str, tuple[str, ...]] = {
     "shoulder_flexion": ("shoulder_flexion_l", "shoulder_flexion_r"),
 }
 CAPACITY_JOINTS = ("hip_flexion", "knee_flexion", "ankle_dorsiflexion")  # the joints with strength surfaces
+WORK_JOINTS = CAPACITY_JOINTS  # the sagittal joints whose positive work is a figure
 # figure name → unit, in the order a table shows them
 UNITS: dict[str, str] = {
     "effort": "N^2 m^2 s",
@@ -31,6 +34,8 @@ UNITS: dict[str, str] = {
     **{f"rms_{j}": "N m" for j in JOINTS},
     **{f"capacity_{j}": "% of strength" for j in CAPACITY_JOINTS},
     "peak_capacity": "% of strength",
+    "positive_work": "J",
+    **{f"positive_work_{j}": "J" for j in WORK_JOINTS},
     "peak_ground_force": "body weights",
     "knee_at_strike": "deg",
 }
@@ -46,7 +51,9 @@ def run_figures(run: Run) -> dict[str, float]:
     ``torque_effort``), peaks |τ| and RMS τ in N·m, the vertical ground force of both feet
     at its largest in body weights (of the body without carried loads), the left knee's
     flexion at its strike (t = 0) in degrees, the peak capacities in % of strength (hip, knee,
-    ankle, and ``peak_capacity`` the largest of every actuated DOF's)."""
+    ankle, and ``peak_capacity`` the largest of every actuated DOF's), the positive work of the
+    net joint moments over the stride in J (``positive_work`` of every joint DOF; the hip, knee
+    and ankle's sagittal DOF, one side)."""
     time, tau = run.torques
     out: dict[str, float] = {"effort": float(run.summary["torque_effort"]["value"])}
     for joint, dofs in JOINTS.items():
@@ -57,6 +64,13 @@ def run_figures(run: Run) -> dict[str, float]:
     for joint in CAPACITY_JOINTS:
         out[f"capacity_{joint}"] = 100.0 * max(float(np.max(run.column(run.capacity, d))) for d in JOINTS[joint])
     out["peak_capacity"] = 100.0 * float(np.max(run.capacity[1]))
+    joints = [name for name, d in zip(run.dof_names, run.model.dofs) if d.actuated]
+    cols = [run.dof_names.index(n) for n in joints]
+    power = run.joint_moments[1][:, cols] * run.velocities[1][:, cols]
+    positive = stride_work(joints, step_work(time, power, run.step_time))[:, 0]
+    out["positive_work"] = float(np.sum(positive))
+    for joint in WORK_JOINTS:
+        out[f"positive_work_{joint}"] = max(float(positive[joints.index(d)]) for d in JOINTS[joint])
     weight = run.body_mass * 9.81
     out["peak_ground_force"] = float(np.max(vertical_force(run.contacts, weight)[1]))
     out["knee_at_strike"] = float(np.degrees(run.column(run.motion, "knee_flexion_l")[0]))
