@@ -22,6 +22,8 @@ from predyn.dynamics.lagrange import ExternalLoad
 from predyn.model.io import load_model
 from predyn.model.passive import has_passive
 from predyn.model.strength import capacity_share
+from predyn.results.figures import run_figures
+from predyn.results.run import read_run
 from predyn.tables import read_contacts, read_dof_table, read_loads
 from predyn.task.config import Objective
 
@@ -230,6 +232,9 @@ def test_joint_powers_and_the_energy_balance_of_the_files(run):
 
     gain = 2 * (energy(k) - energy(0))
     assert work["total"]["net"] + sum(work["external"].values()) == pytest.approx(gain, rel=1e-3)
+    figures = run_figures(read_run(out))  # what predyn compare and sweeps read off the files
+    assert figures["positive_work"] == pytest.approx(work["total"]["positive"], rel=1e-9)
+    assert figures["positive_work_knee_flexion"] == pytest.approx(work["dofs"]["knee_flexion_l"]["positive"], rel=1e-9)
     weight = model.total_mass * np.linalg.norm(model.gravity)  # the nominal gain: two risers
     assert work["potential_energy_gain"] == pytest.approx(2 * weight * summary["stairs"]["step_height"])
 
