@@ -13,6 +13,7 @@ from predyn.dynamics.lagrange import ExternalLoad, inverse_dynamics
 from predyn.errors import InputError
 from predyn.model.passive import has_passive, passive_torques
 from predyn.model.schema import Model
+from predyn.results.power import POWER_FILE, joint_powers, power_dofs
 from predyn.tables import read_contacts, read_dof_table, read_loads, table_text, write_atomic
 from predyn.urdf import link_names
 
@@ -110,18 +111,22 @@ def write_torques(model: Model, directory: Path) -> Path:
     """Compute and write ``directory/torques.csv`` (all inputs are read before writing). With
     passive joint moments in the model, ``torques.csv`` is the active (muscles') part and
     ``passive_torques.csv`` the passive one, their sum what the joints transmit; otherwise a
-    ``passive_torques.csv`` left from an earlier model is removed."""
+    ``passive_torques.csv`` left from an earlier model is removed. ``powers.csv``: each joint's
+    net moment times its velocity (:mod:`predyn.results.power`)."""
     directory = Path(directory)
     t, series = _states(model, directory)
-    tau = _torques(model, directory, t, series)
+    net = _torques(model, directory, t, series)
     names = ["time", *model.dof_names]
     passive_file = directory / PASSIVE_FILE
+    tau = net
     if has_passive(model):
         passive = passive_torques(model, series[0], series[1])
         write_atomic(passive_file, table_text(names, np.column_stack([t, passive])))
-        tau = tau - passive
+        tau = net - passive
     else:
         passive_file.unlink(missing_ok=True)
     out = directory / "torques.csv"
     write_atomic(out, table_text(names, np.column_stack([t, tau])))
+    write_atomic(directory / POWER_FILE, table_text(["time", *(model.dofs[i].name for i in power_dofs(model))],
+                                                    np.column_stack([t, joint_powers(model, series[1], net)])))
     return out

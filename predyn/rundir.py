@@ -24,8 +24,7 @@ from predyn.model.io import model_to_toml
 from predyn.model.schema import Model
 from predyn.optim.earlier import STATE_FILE, solver_state
 from predyn.results.capacity import CAPACITY_FILE, capacity_dofs, capacity_summary, capacity_table
-from predyn.results.power import (POWER_FILE, contact_wrenches, joint_powers, load_wrenches, power_dofs, work_summary,
-                                  wrench_power)
+from predyn.results.power import contact_wrenches, joint_powers, load_wrenches, work_summary, wrench_power
 from predyn.stride import stride
 from predyn.study import StudyResult
 from predyn.tables import CONTACT_COLUMNS, LOAD_COLUMNS, read_dof_table, table_text, write_atomic
@@ -156,18 +155,15 @@ def failure_reasons(result: StudyResult) -> list[str]:
     return reasons
 
 
-def _write_powers(tmp: Path, body: Model, data: dict, active: np.ndarray, net: np.ndarray, step_time: float,
-                  step_height: float) -> dict:
-    """Write ``powers.csv`` (each joint's net moment × velocity, W) and return summary.json's
-    ``work`` (:func:`~predyn.results.power.work_summary`); ``active``, ``net``: (m, n) the active
-    torques and the net joint moments of the stride ``data`` (:func:`~predyn.stride.stride`)."""
-    powers = joint_powers(body, data["qd"], net)
-    write_atomic(tmp / POWER_FILE, table_text(["time", *(body.dofs[i].name for i in power_dofs(body))],
-                                              np.column_stack([data["time"], powers])))
+def _work(body: Model, data: dict, active: np.ndarray, net: np.ndarray, step_time: float, step_height: float) -> dict:
+    """summary.json's ``work`` (:func:`~predyn.results.power.work_summary`) of the stride ``data``
+    (:func:`~predyn.stride.stride`); ``active``, ``net``: (m, n) its active torques and net joint
+    moments (the powers of ``powers.csv``, written with ``torques.csv``)."""
     wrenches = {"ground": contact_wrenches(data["contacts"]), "loads": load_wrenches(data["loads"])}
     first = {name: [w for w in ws if w[0] <= step_time + 1e-9] for name, ws in wrenches.items() if ws}  # step 2 mirrors it
     external = {name: wrench_power(body, data["time"], data["q"], data["qd"], ws) for name, ws in first.items()}
-    return work_summary(body, data["time"], step_time, powers, joint_powers(body, data["qd"], active), external,
+    return work_summary(body, data["time"], step_time, joint_powers(body, data["qd"], net),
+                        joint_powers(body, data["qd"], active), external,
                         body.total_mass * float(np.linalg.norm(body.gravity)), step_height)
 
 
@@ -188,7 +184,7 @@ def write_run(result: StudyResult, out: Path, views: bool = True) -> None:
         if carried.loads.box is not None or carried.forces:
             write_atomic(tmp / "loads.csv", table_text(LOAD_COLUMNS, data["loads"]))
         body = carried.file_model()  # with its backpack: what model.urdf describes
-        write_torques(body, tmp)  # the torques anyone can recompute from the files above
+        write_torques(body, tmp)  # the torques (and powers) anyone can recompute from the files above
         write_atomic(tmp / "model.urdf", to_urdf(model, carried.fixed_bodies()))
         write_atomic(tmp / MODEL_FILE, model_to_toml(body))  # the same body for predyn's own readers
         info = summary(result)
@@ -204,7 +200,7 @@ def write_run(result: StudyResult, out: Path, views: bool = True) -> None:
             tau = tau + read_dof_table(tmp / PASSIVE_FILE, model.dof_names)[1]
         info["gait"] = gait_summary(data["time"], data["q"], tau, data["contacts"], model.dof_names,
                                     model.total_mass, tr.plan.weight, tr.plan.step_time, tr.plan.t_ds)
-        info["work"] = _write_powers(tmp, body, data, active, tau, tr.plan.step_time, tr.task.stairs.step_height)
+        info["work"] = _work(body, data, active, tau, tr.plan.step_time, tr.task.stairs.step_height)
         write_atomic(tmp / "summary.json", json_text(info))
         if result.report.multipliers is not None:
             write_atomic(tmp / STATE_FILE, json_text(solver_state(tr, result.report.multipliers)))

@@ -46,6 +46,11 @@ def test_inverse_matches_pinocchio_with_contacts(tmp_path, model, rng, capsys):
     for k, (q, qd, qdd) in enumerate(states):
         ref = twin.rnea(q, qd, qdd, expected_loads[k])  # what the joints transmit: active plus passive
         assert np.max(np.abs(tau[k] + passive[k] - ref)) <= 1e-9 * np.max(np.abs(ref))
+    joints = [d.name for d in model.dofs if d.actuated]  # powers.csv: the joints' net moment × velocity
+    _, power = read_dof_table(tmp_path / "powers.csv", joints)
+    cols = [model.dof_names.index(n) for n in joints]
+    qd = np.array([s[1] for s in states])
+    np.testing.assert_allclose(power, ((tau + passive) * qd)[:, cols], rtol=1e-12, atol=1e-9)
 
 
 def test_several_loads_on_one_link_and_samples_without_loads(tmp_path, model, rng):
