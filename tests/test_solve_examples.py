@@ -12,10 +12,12 @@ import json
 import re
 from pathlib import Path
 
+import jsonschema
 import numpy as np
 import pinocchio as pin
 import pytest
 
+import predyn
 from pinref import PinTwin
 from predyn.cli import main
 from predyn.dynamics.lagrange import ExternalLoad
@@ -98,6 +100,20 @@ def test_run_directory_is_complete_and_honest(run):
         text = (out / "FAILED").read_text()
         assert all(name in text for name in failed)
     assert not list(out.parent.glob(".run.partial-*"))
+
+
+def test_summary_follows_its_shipped_schema(run):
+    """summary.json validates against predyn/data/summary.schema.json (JSON Schema 2020-12), whether
+    the short solve converged or not; the schema refuses a summary without a status, with an
+    unknown one, or with a positive work below zero — so it says something."""
+    _, out, _, _ = run
+    schema = json.loads((Path(predyn.__file__).parent / "data" / "summary.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    summary = json.loads((out / "summary.json").read_text())
+    validator.validate(summary)
+    broken = [{k: v for k, v in summary.items() if k != "status"}, {**summary, "status": "converged"},
+              {**summary, "work": {**summary["work"], "total": {**summary["work"]["total"], "positive": -1.0}}}]
+    assert all(not validator.is_valid(b) for b in broken)
 
 
 def test_stride_files_follow_the_contract(run):
