@@ -2,9 +2,10 @@
 times its velocity — the joint power of gait analysis, positive where the joint generates energy,
 negative where it absorbs it — and its work, as ``powers.csv`` and ``summary.json``'s ``work``.
 
-Over a periodic stride the kinetic energy returns to its start, so the joints' net work is the
-potential energy the body (and what it carries) gains, plus what the ground does on a foot that
-rolls over its forefoot — a check of a run anyone can make from its files.
+Over a periodic stride the kinetic energy returns to its start, so the joints' net work and the
+work of the external wrenches (the ground's on a foot that rolls over its forefoot, a carried
+box's on the hands) add up to the potential energy the body of ``model.urdf`` gains — a check of
+a run anyone can make from its files (tests/test_solve_examples.py makes it with Pinocchio).
 """
 
 from __future__ import annotations
