@@ -251,6 +251,8 @@ def test_joint_powers_and_the_energy_balance_of_the_files(run):
     figures = run_figures(read_run(out))  # what predyn compare and sweeps read off the files
     assert figures["positive_work"] == pytest.approx(work["total"]["positive"], rel=1e-9)
     assert figures["positive_work_knee_flexion"] == pytest.approx(work["dofs"]["knee_flexion_l"]["positive"], rel=1e-9)
+    report = (out / "report.html").read_text()  # the report's work table and power plot
+    assert "Joint work over the stride" in report and "Joint powers" in report and (out / "joint_powers.png").is_file()
     weight = model.total_mass * np.linalg.norm(model.gravity)  # the nominal gain: two risers
     assert work["potential_energy_gain"] == pytest.approx(2 * weight * summary["stairs"]["step_height"])
 

@@ -16,7 +16,7 @@ from predyn.results.run import Run, read_run
 PICTURES = (("Snapshots", "snapshots.png"), ("Joint angles and moments", "joint_angles_moments.png"),
             ("Ground reaction forces", "ground_forces.png"), ("Centre of pressure", "centre_of_pressure.png"),
             ("Peak torques against strength", "peak_torques.png"),
-            ("Demand as a share of strength", "capacity.png"))
+            ("Demand as a share of strength", "capacity.png"), ("Joint powers", "joint_powers.png"))
 
 
 def _views(run: Run) -> tuple[list[Path], list[str]]:

@@ -1,11 +1,12 @@
 """The plots of a run (matplotlib, PNG): sagittal joint angles and moments over the gait
 cycle beside the published values predyn cites, the ground reaction forces, the centre
-of pressure inside the feet, each joint's peak torque against its strength, and the hip, knee and
-ankle's demand as a share of strength over the cycle.
+of pressure inside the feet, each joint's peak torque against its strength, the hip, knee and
+ankle's demand as a share of strength over the cycle, and their sagittal joint powers.
 
 The left leg's cycle runs from its strike (t = 0) to its next one (t = 2T); the right
 leg's from its strike at t = T, wrapped around the stride (predyn.gait's convention).
-Moments are per kg of body mass, extensor (hip, knee) and plantarflexor (ankle) positive.
+Moments are per kg of body mass, extensor (hip, knee) and plantarflexor (ankle) positive;
+powers per kg too, net moment × angular velocity, positive where the joint generates energy.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from predyn.gait import PUBLISHED
+from predyn.results.power import step_work
 from predyn.results.run import Run
 from predyn.tables import write_atomic
 from predyn.views import scene
 
 JOINTS = (("hip_flexion", "hip flexion"), ("knee_flexion", "knee flexion"), ("ankle_dorsiflexion", "ankle dorsiflexion"))
 SIDE_COLORS = {"l": "#4a6fa5", "r": "#e0883e"}
-PLOTS = ("joint_angles_moments", "ground_forces", "centre_of_pressure", "peak_torques", "capacity")
+PLOTS = ("joint_angles_moments", "ground_forces", "centre_of_pressure", "peak_torques", "capacity", "joint_powers")
 
 
 def _plt():
@@ -238,8 +240,37 @@ def capacity_figure(run: Run):
     return fig
 
 
+def powers_figure(run: Run):
+    """3 panels: hip, knee and ankle sagittal power (W/kg; the net moment, active plus passive,
+    times the angular velocity; + generation) over each leg's cycle, with its positive work over
+    the stride (J) in the legend."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    time = run.motion[0]
+    for ax, (dof, label) in zip(axes, JOINTS):
+        for side in ("l", "r"):
+            share, order = cycle(run, side)
+            power, twin = (run.column(run.joint_moments, f"{dof}_{s}") * run.column(run.velocities, f"{dof}_{s}")
+                           for s in (side, "r" if side == "l" else "l"))
+            # the stride's work, one step at a time: the second step is the first's mirror (predyn.results.power)
+            work = float(step_work(time, np.column_stack([power, twin]), run.step_time)[:, 0].sum())
+            ax.plot(share, power[order] / run.body_mass, color=SIDE_COLORS[side], linewidth=3.0 if side == "l" else 1.3,
+                    label=f"{'left' if side == 'l' else 'right'}: positive work {work:.1f} J")
+        ax.axvline(stance_share(run), color="0.6", linestyle="--", linewidth=0.8)
+        ax.axhline(0.0, color="0.85", linewidth=0.6)
+        ax.set_title(label.split()[0])
+        ax.set_xlabel("% of the leg's cycle (strike to strike)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("power (W/kg, + generation)")
+    fig.suptitle(f"{run.path.name}: sagittal joint powers (powers.csv)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {"joint_angles_moments": joints_figure, "ground_forces": ground_figure,
-           "centre_of_pressure": cop_figure, "peak_torques": peak_torque_figure, "capacity": capacity_figure}
+           "centre_of_pressure": cop_figure, "peak_torques": peak_torque_figure, "capacity": capacity_figure,
+           "joint_powers": powers_figure}
 
 
 def png_bytes(fig) -> bytes:

@@ -130,6 +130,30 @@ def _capacity(summary: dict) -> str:
             "<th>at t (s)</th><th>mean over the stride (%)</th><th>strength</th></tr>" + rows + "</table>")
 
 
+WORK_ROWS = 8  # DOFs the report lists, the largest positive work first
+
+
+def _work(summary: dict) -> str:
+    """The joints' work over the stride: totals, the external work and the potential energy gained,
+    then the DOFs that generate the most."""
+    w = summary.get("work")
+    if not w:
+        return ""
+    total, active = w["total"], w["active_total"]
+    facts = [("positive work of the joints (net moments)", total["positive"]), ("negative work", total["negative"]),
+             ("net work", total["net"]), ("net work of the active torques", active["net"]),
+             *((f"work of the {name}", value) for name, value in w["external"].items()),
+             ("potential energy gained (body, two risers)", w["potential_energy_gain"])]
+    head = "".join(f"<tr><td>{_e(k)}</td><td class='num'>{_num(v)}</td></tr>" for k, v in facts)
+    rows = "".join(f"<tr><td>{_e(name)}</td><td class='num'>{_num(d['positive'])}</td>"
+                   f"<td class='num'>{_num(d['negative'])}</td><td class='num'>{_num(d['peak_generation_W'])}</td>"
+                   f"<td class='num'>{_num(d['peak_absorption_W'])}</td></tr>"
+                   for name, d in list(w["dofs"].items())[:WORK_ROWS])
+    return ("<h2>Joint work over the stride (powers.csv)</h2><table><tr><th></th><th>J</th></tr>" + head
+            + "</table><table><tr><th>DOF</th><th>positive (J)</th><th>negative (J)</th><th>peak generation (W)</th>"
+            "<th>peak absorption (W)</th></tr>" + rows + "</table>")
+
+
 def _reference(ref: object) -> str:
     """A published value as "value ± sd (source)"."""
     if not isinstance(ref, dict):
@@ -143,7 +167,7 @@ def report_html(path: Path, summary: dict, pictures: list[tuple[str, Path]], pro
     body = [f"<h1>predyn run: {_e(path.resolve().name)}</h1>", _verdict(path, summary),
             "<h2>Summary</h2>", _facts(summary), "<h2>Effort by term</h2>", _effort(summary),
             "<h2>Dense check: each term's worst value</h2>", _violations(summary), _gait(summary),
-            _capacity(summary)]
+            _capacity(summary), _work(summary)]
     if problems:
         body.append("<h2>Not drawn</h2><ul>" + "".join(f"<li>{_e(p)}</li>" for p in problems) + "</ul>")
     for title, png in pictures:
