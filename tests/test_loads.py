@@ -115,6 +115,31 @@ def test_box_share_minimizes_the_arms_effort(tmp_path):
     assert sum(r[5] for r in rows) < 0  # the box pushes the hands down
 
 
+def test_the_hands_rest_on_the_box_at_the_strike(tmp_path):
+    """At t = 0 the box grip has a rate row for each of its six pose rows, and each is that row's
+    time derivative along the motion (a central difference of the pose rows along q̇): held at 0,
+    the hands do not move on the box there, so the mirrored step takes the box over at T with
+    its velocity. Only the start node has them."""
+    task = _task(tmp_path, "box_in_hands.toml")
+    tr = Transcription(load_model(task.model_file), task, dynamic=True)
+    start = tr.builders["start"]
+    pose = [k for k, r in enumerate(start.rows) if r.term == "box_grip" and not r.label.endswith(".rate")]
+    rate = [k for k, r in enumerate(start.rows) if r.term == "box_grip" and r.label.endswith(".rate")]
+    assert len(pose) == len(rate) == 6
+    assert [start.rows[k].label for k in rate] == [start.rows[k].label + ".rate" for k in pose]
+    assert all(start.rows[k].lower == start.rows[k].upper == 0.0 and start.rows[k].unit == "m/s" for k in rate)
+    assert not any(r.label.endswith(".rate") for kind, b in tr.builders.items() if kind != "start" for r in b.rows)
+    rows = ca.Function("grip", [start.q, start.qd], [ca.vertcat(*(start.check_exprs[k] for k in pose)),
+                                                      ca.vertcat(*(start.check_exprs[k] for k in rate))])
+    x = _some_motion(tr)
+    h = 1e-6
+    (q0,), (qd0,), _ = tr.profiles(x, np.array([0.0]))
+    moving = np.asarray(rows(q0, qd0)[1]).ravel()
+    assert np.max(np.abs(moving)) > 1e-3  # this motion's hand moves on the box
+    ahead, behind = (np.asarray(rows(q0 + s * h * qd0, qd0)[0]).ravel() for s in (1.0, -1.0))
+    np.testing.assert_allclose(moving, (ahead - behind) / (2 * h), rtol=1e-5, atol=1e-7)
+
+
 def test_force_table_and_segment_axes(tmp_path):
     """loads.csv holds each force at each sample: the table interpolated, the constant one
     turned with its segment; step 2 holds their mirror images on the other side."""

@@ -81,7 +81,11 @@ def add_box_grip(b: NodeBuilder, plan: StepPlan) -> None:
     """The left hand keeps its place on the box, which moves with the right hand (m): its grip
     point and two points a lever away, along the box's axes — 6 rows, the relative pose.
     With symmetry on, the rows at t = T repeat those at t = 0 (the carry posture is its own
-    mirror image) and are checked only."""
+    mirror image) and are checked only. At t = 0 the same 6 rows' rates are 0 too (m/s): the
+    hands at rest on the box, so that the mirrored second step, which carries the box in the
+    other hand, takes it over at the strike with the velocity it had (without them the hand
+    wiggled on the box by 0.9 mm in the first 20 ms and the box's velocity jumped 0.3 m/s at
+    every strike)."""
     grip = plan.carried.grip
     if grip is None:
         return
@@ -92,8 +96,10 @@ def add_box_grip(b: NodeBuilder, plan: StepPlan) -> None:
     for k, components in GRIP_ROWS:
         gap = point_position(left, grip.left_points[k]) - point_position(right, grip.targets[k])
         for axis in components:
-            b.add("box_grip", f"left_hand.{'pxz'[k]}{AXES[axis]}", ca.dot(axes[:, axis], gap), 0.0, 0.0, unit="m",
-                  nlp=nlp)
+            label, row = f"left_hand.{'pxz'[k]}{AXES[axis]}", ca.dot(axes[:, axis], gap)
+            b.add("box_grip", label, row, 0.0, 0.0, unit="m", nlp=nlp)
+            if b.kind == "start":
+                b.add("box_grip", f"{label}.rate", ca.jtimes(row, b.q, b.qd), 0.0, 0.0, unit="m/s")
 
 
 def add_box_carry(b: NodeBuilder, plan: StepPlan, params: dict) -> None:
