@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from predyn.gait import vertical_force
-from predyn.results.power import step_work, stride_work
+from predyn.results.power import dof_work
 from predyn.results.run import Run
 
 # figure group → the DOFs it takes the largest of
@@ -64,13 +64,10 @@ def run_figures(run: Run) -> dict[str, float]:
     for joint in CAPACITY_JOINTS:
         out[f"capacity_{joint}"] = 100.0 * max(float(np.max(run.column(run.capacity, d))) for d in JOINTS[joint])
     out["peak_capacity"] = 100.0 * float(np.max(run.capacity[1]))
-    joints = [name for name, d in zip(run.dof_names, run.model.dofs) if d.actuated]
-    cols = [run.dof_names.index(n) for n in joints]
-    power = run.joint_moments[1][:, cols] * run.velocities[1][:, cols]
-    positive = stride_work(joints, step_work(time, power, run.step_time))[:, 0]
-    out["positive_work"] = float(np.sum(positive))
+    work = dof_work(run.model, time, run.velocities[1], run.joint_moments[1], run.step_time)
+    out["positive_work"] = float(sum(w[0] for w in work.values()))
     for joint in WORK_JOINTS:
-        out[f"positive_work_{joint}"] = max(float(positive[joints.index(d)]) for d in JOINTS[joint])
+        out[f"positive_work_{joint}"] = max(float(work[d][0]) for d in JOINTS[joint])
     weight = run.body_mass * 9.81
     out["peak_ground_force"] = float(np.max(vertical_force(run.contacts, weight)[1]))
     out["knee_at_strike"] = float(np.degrees(run.column(run.motion, "knee_flexion_l")[0]))

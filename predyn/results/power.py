@@ -56,13 +56,25 @@ def step_work(time: np.ndarray, power: np.ndarray, step_time: float) -> np.ndarr
     return np.column_stack([integral(np.maximum(p, 0.0), t), integral(np.minimum(p, 0.0), t)])
 
 
+def _twins(names: Sequence[str]) -> list[int]:
+    """Each DOF's twin's position in ``names``: the other side's, or its own for the trunk and head."""
+    row = {name: k for k, name in enumerate(names)}
+    return [row[twin(name)] for name in names]
+
+
 def stride_work(names: Sequence[str], step: np.ndarray) -> np.ndarray:
     """(k, 2) J over the stride from :func:`step_work`'s first step: the second step is the
-    first's mirror image (:mod:`predyn.stride`), in which each DOF moves as its twin did (the other
-    side's, or itself for the trunk and head) with the power unchanged (a mirrored DOF's velocity
-    and moment change sign together)."""
-    row = {name: k for k, name in enumerate(names)}
-    return step + step[[row[twin(name)] for name in names]]
+    first's mirror image (:mod:`predyn.stride`), in which each DOF moves as its twin did with the
+    power unchanged (a mirrored DOF's velocity and moment change sign together)."""
+    return step + step[_twins(names)]
+
+
+def dof_work(model: Model, time: np.ndarray, qd: np.ndarray, moments: np.ndarray,
+             step_time: float) -> dict[str, np.ndarray]:
+    """Each of :func:`power_dofs`' DOFs: its (positive, negative) work (2,) J over the stride of
+    ``moments`` (m, n: N·m, N) at velocities ``qd`` (m, n), ``time`` (m,) s the stride."""
+    names = [model.dofs[i].name for i in power_dofs(model)]
+    return dict(zip(names, stride_work(names, step_work(time, joint_powers(model, qd, moments), step_time))))
 
 
 def _total(work: np.ndarray) -> dict:
@@ -128,7 +140,7 @@ def work_summary(model: Model, time: np.ndarray, step_time: float, net: np.ndarr
     names = [model.dofs[i].name for i in power_dofs(model)]
     work = stride_work(names, step_work(time, net, step_time))
     first = net[time <= step_time + 1e-9]  # the peaks too: the second step's start (t = T+) is not a sample
-    mirrored = first[:, [names.index(twin(n)) for n in names]]
+    mirrored = first[:, _twins(names)]
     generation = np.maximum(np.maximum(first.max(axis=0), mirrored.max(axis=0)), 0.0)
     absorption = np.minimum(np.minimum(first.min(axis=0), mirrored.min(axis=0)), 0.0)
     per_dof = {name: {"positive": float(w[0]), "negative": float(w[1]), "net": float(w[0] + w[1]),

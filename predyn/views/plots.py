@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from predyn.gait import PUBLISHED
-from predyn.results.power import step_work
+from predyn.results.power import dof_work
 from predyn.results.run import Run
 from predyn.tables import write_atomic
 from predyn.views import scene
@@ -246,16 +246,13 @@ def powers_figure(run: Run):
     the stride (J) in the legend."""
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    time = run.motion[0]
+    work = dof_work(run.model, run.motion[0], run.velocities[1], run.joint_moments[1], run.step_time)
     for ax, (dof, label) in zip(axes, JOINTS):
         for side in ("l", "r"):
             share, order = cycle(run, side)
-            power, twin = (run.column(run.joint_moments, f"{dof}_{s}") * run.column(run.velocities, f"{dof}_{s}")
-                           for s in (side, "r" if side == "l" else "l"))
-            # the stride's work, one step at a time: the second step is the first's mirror (predyn.results.power)
-            work = float(step_work(time, np.column_stack([power, twin]), run.step_time)[:, 0].sum())
+            power = run.column(run.joint_moments, f"{dof}_{side}") * run.column(run.velocities, f"{dof}_{side}")
             ax.plot(share, power[order] / run.body_mass, color=SIDE_COLORS[side], linewidth=3.0 if side == "l" else 1.3,
-                    label=f"{'left' if side == 'l' else 'right'}: positive work {work:.1f} J")
+                    label=f"{'left' if side == 'l' else 'right'}: positive work {work[f'{dof}_{side}'][0]:.1f} J")
         ax.axvline(stance_share(run), color="0.6", linestyle="--", linewidth=0.8)
         ax.axhline(0.0, color="0.85", linewidth=0.6)
         ax.set_title(label.split()[0])
