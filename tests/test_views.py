@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from predyn.cli import main
-from predyn.dynamics.kinematics import link_poses
+from predyn.dynamics.kinematics import link_poses, link_poses_at
 from predyn.model.io import load_model
 from predyn.model.strength import strength_limits
 from predyn.results.run import read_run
@@ -110,7 +110,7 @@ def test_segments_keep_their_lengths_and_boxes_ride_on_their_links(loaded):
     sample; a box's centre is its link's pose applied to its centre."""
     run = read_run(loaded)
     _, q = run.motion
-    poses = scene.stride_poses(run.model, q)
+    poses = link_poses_at(run.model, q)
     body = scene.body(run.model, run.summary["loads"])
     for cap in body.capsules:
         length = np.linalg.norm(scene.world(poses, cap.a) - scene.world(poses, cap.b), axis=1)
@@ -122,11 +122,11 @@ def test_segments_keep_their_lengths_and_boxes_ride_on_their_links(loaded):
     assert np.allclose(box[:3, 3], (wrist @ np.array([0.0, 0.1, 0.0, 1.0]))[:3], atol=1e-4)
 
 
-def test_stride_poses_are_link_poses(loaded):
+def test_link_poses_at_are_link_poses(loaded):
     run = read_run(loaded)
     _, q = run.motion
     q = q + np.random.default_rng(3).uniform(-0.5, 0.5, q.shape)
-    many = scene.stride_poses(run.model, q)
+    many = link_poses_at(run.model, q)
     for k in (0, 9, SAMPLES - 1):
         assert np.allclose(many[k], np.array(link_poses(run.model, q[k])), rtol=0, atol=1e-12)
 

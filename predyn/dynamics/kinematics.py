@@ -73,6 +73,26 @@ def link_poses(model: Model, q: Array) -> list[Array]:
     return poses
 
 
+def link_poses_at(model: Model, q: np.ndarray) -> np.ndarray:
+    """Link poses (m, n_dof, 4, 4) for each row of ``q`` (m, n_dof) (NumPy only): :func:`link_poses`'s
+    A_i = A_parent · origin · DH(q_i), on all samples at once."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    parents = model.parent_index()
+    out = np.empty((len(q), model.n_dof, 4, 4))
+    for i, dof in enumerate(model.dofs):
+        revolute = dof.kind == "revolute"
+        theta = dof.theta + (q[:, i] if revolute else 0.0) + np.zeros(len(q))
+        d = dof.d + (0.0 if revolute else q[:, i]) + np.zeros(len(q))
+        ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(dof.alpha), np.sin(dof.alpha)
+        t = np.zeros((len(q), 4, 4))
+        t[:, 0] = np.column_stack([ct, -st * ca, st * sa, dof.a * ct])
+        t[:, 1] = np.column_stack([st, ct * ca, -ct * sa, dof.a * st])
+        t[:, 2, 1], t[:, 2, 2], t[:, 2, 3], t[:, 3, 3] = sa, ca, d, 1.0
+        t = dof.origin @ t
+        out[:, i] = t if parents[i] < 0 else out[:, parents[i]] @ t
+    return out
+
+
 def homogeneous(point: np.ndarray | list[float]) -> np.ndarray:
     """(3,) → (4, 1) with w = 1."""
     return np.append(np.asarray(point, dtype=float), 1.0).reshape(4, 1)

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from predyn.dynamics.kinematics import link_poses, point_position
+from predyn.dynamics.kinematics import link_poses, link_poses_at, point_position
 from predyn.model.schema import Model
 from predyn.results.power import Wrench
 from predyn.tables import CONTACT_COLUMNS
@@ -111,13 +111,16 @@ def balance_table(model: Model, time: np.ndarray, q: np.ndarray, qd: np.ndarray,
     return np.column_stack([time, com, velocity, momentum, moment, cop, cmp, xcom])
 
 
-def lateral_border(model: Model, q: np.ndarray, foot: str) -> float:
-    """m: the lateral border of a foot at posture ``q`` (n,): the largest y of its foot points for the
-    left foot, the least for the right (the body faces +x, its left is +y)."""
-    poses = link_poses(model, q)
-    ys = [float(np.asarray(point_position(poses[model.index(p.link)], p.offset)).ravel()[1])
-          for p in model.foot_points if p.foot == foot]
-    return max(ys) if foot == "l" else min(ys)
+def lateral_border(model: Model, q: np.ndarray, foot: str) -> np.ndarray:
+    """m: the lateral border of a foot at each posture of ``q`` (m, n) — (m,); a posture (n,) gives a
+    number: the largest y of its foot points for the left foot, the least for the right (the body
+    faces +x, its left is +y)."""
+    poses = link_poses_at(model, q)
+    points = [p for p in model.foot_points if p.foot == foot]
+    ys = np.stack([poses[:, model.index(p.link), 1, :3] @ p.offset + poses[:, model.index(p.link), 1, 3]
+                   for p in points], axis=1)  # (m, points)
+    border = ys.max(axis=1) if foot == "l" else ys.min(axis=1)
+    return border if np.ndim(q) == 2 else float(border[0])
 
 
 def balance_summary(model: Model, table: np.ndarray, q: np.ndarray, contacts: Sequence[Sequence]) -> dict:
@@ -132,8 +135,13 @@ def balance_summary(model: Model, table: np.ndarray, q: np.ndarray, contacts: Se
     gap = np.linalg.norm(table[:, [col["cmp_x"], col["cmp_y"]]] - table[:, [col["cop_x"], col["cop_y"]]], axis=1)
     carried = np.isfinite(gap)
     stance = {k: foot for k, foot in enumerate(stance_feet(time, contacts)) if foot is not None}
-    margins = {k: (lateral_border(model, q[k], foot) - table[k, col["xcom_y"]]) * (1 if foot == "l" else -1)
-               for k, foot in stance.items() if np.isfinite(table[k, col["xcom_y"]])}
+    margins = {}
+    for foot in ("l", "r"):
+        on = [k for k, f in stance.items() if f == foot and np.isfinite(table[k, col["xcom_y"]])]
+        if on:
+            inside = (lateral_border(model, q[on], foot) - table[on, col["xcom_y"]]) * (1 if foot == "l" else -1)
+            margins.update(zip(on, inside))
+    margins = dict(sorted(margins.items()))  # in time order: the earliest of equal margins is the least
     least = min(margins, key=margins.get) if margins else None
     return {
         "unit": {"position": "m", "angular_momentum": "kg·m²/s about the centre of mass, world axes (x forward, "

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from predyn.dynamics.kinematics import link_poses
+from predyn.dynamics.kinematics import link_poses_at
 from predyn.model.schema import Model
 from predyn.optim.terms.linear import twin
 
@@ -107,19 +107,19 @@ def wrench_power(model: Model, time: np.ndarray, q: np.ndarray, qd: np.ndarray,
     by a central difference along q̇ (h = 1e-6 s)."""
     h = 1e-6
     power = np.zeros(time.size)
-    at: dict[int, list[Wrench]] = {}
-    for w in wrenches:
-        at.setdefault(int(np.argmin(np.abs(time - w[0]))), []).append(w)
-    for k, here in at.items():
-        ahead = [np.asarray(p, dtype=float) for p in link_poses(model, q[k] + h * qd[k])]
-        behind = [np.asarray(p, dtype=float) for p in link_poses(model, q[k] - h * qd[k])]
-        for _, link, force, point, moment in here:
-            i = model.index(link)
-            now = 0.5 * (ahead[i] + behind[i])
-            local = np.linalg.solve(now, np.append(point, 1.0))  # the material point under the wrench
-            velocity = ((ahead[i] - behind[i]) @ local)[:3] / (2 * h)
-            spin = (ahead[i][:3, :3] - behind[i][:3, :3]) @ now[:3, :3].T / (2 * h)  # [ω]×
-            power[k] += force @ velocity + moment @ np.array([spin[2, 1], spin[0, 2], spin[1, 0]])
+    if not wrenches:
+        return power
+    at = np.array([int(np.argmin(np.abs(time - w[0]))) for w in wrenches])
+    samples, which = np.unique(at, return_inverse=True)  # the samples with wrenches; each wrench's among them
+    ahead = link_poses_at(model, q[samples] + h * qd[samples])  # (samples, n_dof, 4, 4)
+    behind = link_poses_at(model, q[samples] - h * qd[samples])
+    for (_, link, force, point, moment), s, k in zip(wrenches, which, at):
+        i = model.index(link)
+        now = 0.5 * (ahead[s, i] + behind[s, i])
+        local = np.linalg.solve(now, np.append(point, 1.0))  # the material point under the wrench
+        velocity = ((ahead[s, i] - behind[s, i]) @ local)[:3] / (2 * h)
+        spin = (ahead[s, i, :3, :3] - behind[s, i, :3, :3]) @ now[:3, :3].T / (2 * h)  # [ω]×
+        power[k] += force @ velocity + moment @ np.array([spin[2, 1], spin[0, 2], spin[1, 0]])
     return power
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from predyn.dynamics.kinematics import link_poses_at
 from predyn.gait import PUBLISHED
 from predyn.results.balance import COLUMNS as BALANCE_COLUMNS
 from predyn.results.power import dof_work
@@ -153,7 +154,7 @@ def cop_figure(run: Run):
     of pressure over its stance (contacts.csv's point)."""
     plt = _plt()
     time, q = run.motion
-    poses = scene.stride_poses(run.model, q)
+    poses = link_poses_at(run.model, q)
     forces = scene.contacts_by_time(run, time)
     geo = scene.stairs_of(run)
     fig, ax = plt.subplots(figsize=(9, 5))

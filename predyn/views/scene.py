@@ -7,7 +7,7 @@ the model's link frames. Their radii are the model's own self-avoidance spheres'
 (``model.spheres``, sized by the model builder in proportion to de Leva's segment
 lengths), each part naming the sphere it takes and a factor; the head and the hands are
 drawn as spheres. Everything a frame needs is computed here from the link poses
-(:func:`stride_poses`, ``link_poses`` on all samples at once), so the snapshots and the
+(:func:`~predyn.dynamics.kinematics.link_poses_at`, on all samples at once), so the snapshots and the
 viewer show the same body.
 """
 
@@ -178,26 +178,6 @@ def world(poses: np.ndarray, anchor: Anchor) -> np.ndarray:
     """World positions (m, 3) of ``anchor`` for the link poses (m, n_dof, 4, 4)."""
     a = poses[:, anchor.link]
     return a[:, :3, :3] @ anchor.offset + a[:, :3, 3]
-
-
-def stride_poses(model: Model, q: np.ndarray) -> np.ndarray:
-    """Link poses (m, n_dof, 4, 4) for each row of ``q`` (m, n_dof): ``link_poses``'s
-    A_i = A_parent · origin · DH(q_i), on all samples at once."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    parents = model.parent_index()
-    out = np.empty((len(q), model.n_dof, 4, 4))
-    for i, dof in enumerate(model.dofs):
-        revolute = dof.kind == "revolute"
-        theta = dof.theta + (q[:, i] if revolute else 0.0) + np.zeros(len(q))
-        d = dof.d + (0.0 if revolute else q[:, i]) + np.zeros(len(q))
-        ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(dof.alpha), np.sin(dof.alpha)
-        t = np.zeros((len(q), 4, 4))
-        t[:, 0] = np.column_stack([ct, -st * ca, st * sa, dof.a * ct])
-        t[:, 1] = np.column_stack([st, ct * ca, -ct * sa, dof.a * st])
-        t[:, 2, 1], t[:, 2, 2], t[:, 2, 3], t[:, 3, 3] = sa, ca, d, 1.0
-        t = dof.origin @ t
-        out[:, i] = t if parents[i] < 0 else out[:, parents[i]] @ t
-    return out
 
 
 def box_corners(pose: np.ndarray, size: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from predyn.dynamics.kinematics import link_poses_at
 from predyn.results.run import Run
 from predyn.tables import write_atomic
 from predyn.views import scene
@@ -159,7 +160,7 @@ def draw(runs: list[Run], labels: list[str]):
     for run in runs:
         time, q = run.motion
         idx = instants(time)
-        drawn.append((run, time[idx], scene.stride_poses(run.model, q[idx]),
+        drawn.append((run, time[idx], link_poses_at(run.model, q[idx]),
                       scene.body(run.model, run.summary.get("loads", [])), scene.stairs_of(run)))
     views = (SIDE, THREE_QUARTER)
     rows = len(views) * len(runs)

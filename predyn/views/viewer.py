@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from predyn.dynamics.kinematics import link_poses_at
 from predyn.errors import InputError
 from predyn.results.balance import COLUMNS as BALANCE_COLUMNS
 from predyn.results.run import Run
@@ -45,7 +46,7 @@ def run_frames(run: Run) -> dict:
     if keep[-1] != len(time) - 1:
         keep = np.append(keep, len(time) - 1)
     time, q = time[keep], q[keep]
-    poses = scene.stride_poses(run.model, q)
+    poses = link_poses_at(run.model, q)
     body = scene.body(run.model, run.summary.get("loads", []))
     ends = [np.stack([scene.world(poses, c.a), scene.world(poses, c.b)], axis=1) for c in body.capsules]
     caps = np.stack(ends, axis=1)  # (m, n_cap, 2, 3)
