@@ -187,12 +187,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_people(args: argparse.Namespace) -> int:
     """Every run and the curves table are read before anything is written: bad input, exit 2."""
     from predyn.results.compare import run_status, unique_labels
-    from predyn.references import CURVES_FILE, read_curves
+    from predyn.references import SHIPPED_CURVES, read_curves
     from predyn.results.people import printed, write_people
     from predyn.results.run import read_run
 
     runs = [read_run(p) for p in args.runs]
-    curves = read_curves(CURVES_FILE if args.curves == "shipped" else args.curves) if args.curves else None
+    curves = read_curves(SHIPPED_CURVES.get(args.curves, args.curves)) if args.curves else None
     out = Path(args.out)
     if out.resolve() in {r.path.resolve() for r in runs}:
         raise InputError("--out", args.out, "is one of the runs; choose another folder")
@@ -291,10 +291,12 @@ def parser() -> argparse.ArgumentParser:
     people = sub.add_parser(
         "people", help="runs beside healthy adults climbing stairs: published values, and curves if asked")
     people.add_argument("runs", nargs="+", metavar="RUN_DIR", help="run directories (written by predyn solve)")
-    people.add_argument("--curves", metavar="FILE", nargs="?", const="shipped",
-                        help="a table of people's curves: cycle_pct, then QUANTITY_mean and QUANTITY_sd columns "
-                             "(docs/people.md); --curves alone: the shipped stair_ascent_curves.csv (Bovi et al. "
-                             "2011's adults stepping up; a step-up, not step over step: docs/people.md)")
+    people.add_argument("--curves", metavar="NAME|FILE", nargs="?", const="bovi",
+                        help="people's curves over the cycle: 'bovi' (the default of --curves alone: Bovi et al. "
+                             "2011's adults stepping up, mean ± SD; its stance is a stair stance, its swing does not "
+                             "climb), 'riener' (Riener et al. 2002's step-over-step climbing at 30°, means of hip, knee "
+                             "and ankle angles and moments), or a table FILE: cycle_pct, then QUANTITY_mean [and "
+                             "QUANTITY_sd] columns (docs/people.md)")
     people.add_argument("--out", default="people", help="folder for people.csv and people.png (default: ./people)")
     people.add_argument("--in-runs", action="store_true", help="also write each run's own rows into RUN_DIR/people.csv")
     people.set_defaults(func=cmd_people)

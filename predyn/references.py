@@ -16,9 +16,12 @@ import numpy as np
 from predyn.errors import InputError
 
 PEAKS_FILE = Path(__file__).resolve().parent / "data" / "people" / "stair_ascent_peaks.csv"
-# the shipped curves table (``predyn people --curves``): healthy adults stepping up, mean ± SD over the
-# cycle (Bovi et al. 2011's electronic addendum, derived by scripts/people_curves.py; its README.md)
+# the shipped curves tables (``predyn people --curves NAME``; their README.md): healthy adults stepping up,
+# mean ± SD over the cycle (Bovi et al. 2011's electronic addendum, derived by scripts/people_curves.py), and
+# climbing step over step at 30°, means (Riener et al. 2002's figures, scripts/people_curves_riener.py)
 CURVES_FILE = PEAKS_FILE.with_name("stair_ascent_curves.csv")
+RIENER_FILE = PEAKS_FILE.with_name("stair_ascent_riener.csv")
+SHIPPED_CURVES = {"bovi": CURVES_FILE, "riener": RIENER_FILE}
 # quantity: (DOF, "angle", "moment" or "power", title)
 QUANTITIES = {
     "hip_flexion": ("hip_flexion_l", "angle", "hip flexion"),
@@ -59,7 +62,7 @@ class Peak:
 @dataclass(frozen=True)
 class Curves:
     """A reference over the cycle: ``cycle`` (k,) % from 0 to 100, and per quantity its mean
-    and SD (k,) in the quantity's unit."""
+    and SD (k,) in the quantity's unit (the SD NaN where the source gives none)."""
 
     path: Path
     cycle: np.ndarray
@@ -119,8 +122,9 @@ def read_peaks(path: Path = PEAKS_FILE) -> list[Peak]:
 
 
 def read_curves(path: Path | str) -> Curves:
-    """A curves table: ``cycle_pct`` rising from 0 to 100, then ``QUANTITY_mean`` and
-    ``QUANTITY_sd`` pairs for any of :data:`QUANTITIES` (SD ≥ 0)."""
+    """A curves table: ``cycle_pct`` rising from 0 to 100, then for any of :data:`QUANTITIES` a
+    ``QUANTITY_mean`` column and, where the source gives it, ``QUANTITY_sd`` beside it (≥ 0; a
+    mean alone — a curve read off a figure — has NaN as its SD)."""
     path = Path(path)
     header, *rows = _csv_rows(path)
     header = [h.strip() for h in header]
@@ -140,12 +144,12 @@ def read_curves(path: Path | str) -> Curves:
         if quantity not in QUANTITIES or stat not in ("mean", "sd"):
             raise InputError(str(path), "header", f"unknown column {name!r}; expected QUANTITY_mean and "
                              f"QUANTITY_sd, QUANTITY one of {', '.join(QUANTITIES)}")
-        other = f"{quantity}_{'sd' if stat == 'mean' else 'mean'}"
-        if other not in values:
-            raise InputError(str(path), "header", f"{name!r} has no {other!r} beside it")
+        if stat == "sd" and f"{quantity}_mean" not in values:
+            raise InputError(str(path), "header", f"{name!r} has no {quantity + '_mean'!r} beside it")
         (mean if stat == "mean" else sd)[quantity] = values[name]
         if stat == "sd" and np.any(values[name] < 0):
             raise InputError(str(path), name, "a standard deviation cannot be negative")
     if not mean:
-        raise InputError(str(path), "header", "no QUANTITY_mean / QUANTITY_sd columns")
+        raise InputError(str(path), "header", "no QUANTITY_mean columns")
+    sd = {quantity: sd.get(quantity, np.full(cycle.size, math.nan)) for quantity in mean}
     return Curves(path, cycle, mean, sd)

@@ -42,4 +42,4 @@ def test_gait_numbers_of_a_known_stride():
     assert g["vertical_ground_force_bw"]["double_support"] == pytest.approx([0.8, 0.8])
     assert g["vertical_ground_force_bw"]["single_support"] == pytest.approx([1.0, 1.0])
     assert g["stance_share_of_cycle"] == pytest.approx(0.575)
-    assert g["published"]["knee_flexion_at_strike_deg"]["value"] == 60.0
+    assert g["published"]["knee_flexion_at_strike_deg"]["value"] == 71.1  # Riener et al.'s mean, 30° stairs

@@ -13,7 +13,7 @@ import pytest
 from fakerun import fake_run
 from predyn.cli import main
 from predyn.errors import InputError
-from predyn.references import CURVES_FILE, QUANTITIES, read_curves, read_peaks
+from predyn.references import CURVES_FILE, QUANTITIES, RIENER_FILE, read_curves, read_peaks
 from predyn.results.people import compare_run, measure, run_curves
 from predyn.results.run import read_run
 from predyn.tables import table_text
@@ -49,7 +49,8 @@ def test_published_values_load_with_their_sources():
     costigan = [p for p in peaks if p.source.startswith("Costigan")]
     assert [(p.quantity, p.measure, p.mean, p.sd, p.n) for p in costigan] == [
         ("knee_extensor_moment", "max_stance", 1.16, 0.24, 35)]
-    assert any(p.quantity == "knee_flexion" and p.measure == "at_strike" and p.mean == 60 for p in peaks)
+    (strike,) = [p for p in peaks if (p.quantity, p.measure) == ("knee_flexion", "at_strike")]
+    assert strike.mean == pytest.approx(read_curves(RIENER_FILE).mean["knee_flexion"][0], abs=0.05)  # its figure's
 
 
 def test_shipped_curves_load_and_cite_their_source():
@@ -123,6 +124,52 @@ def test_shipped_curves_powers_of_stepping_up():
     assert 50 <= cycle[np.argmax(ankle)] <= 70 and np.max(ankle) > 1.0
     assert np.max(hip) < min(np.max(knee), np.max(ankle))
     assert np.max(np.abs(knee[cycle >= 75])) < 0.5
+
+
+def test_riener_curves_climb_step_over_step():
+    """Riener et al.'s means read as step-over-step climbing, where Bovi et al.'s step-up does not
+    climb: the swinging knee flexes past its strike angle (to clear the next step) and the cycle
+    closes (the strike's angles again at 100 %); its stance agrees with the other shipped sources —
+    the knee extensor's stance peak within Costigan et al.'s SD, the knee at strike and the
+    ankle's push-off peak within Bovi et al.'s SD."""
+    riener, bovi = read_curves(RIENER_FILE), read_curves(CURVES_FILE)
+    assert set(riener.mean) == {"hip_flexion", "knee_flexion", "ankle_dorsiflexion", "hip_extensor_moment",
+                                "knee_extensor_moment", "ankle_plantarflexor_moment"}
+    assert all(np.all(np.isnan(riener.sd[q])) for q in riener.mean)  # means only
+    cycle, knee = riener.cycle, riener.mean["knee_flexion"]
+    least = int(np.argmin(knee))
+    assert 40 <= cycle[least] <= 60 and np.max(knee[least:]) > knee[0] + 15
+    for q in ("hip_flexion", "knee_flexion", "ankle_dorsiflexion"):
+        assert abs(riener.mean[q][-1] - riener.mean[q][0]) < 1.5, q
+    costigan = [p for p in read_peaks() if p.source.startswith("Costigan")][0]
+    extensor = riener.mean["knee_extensor_moment"][cycle < 50]
+    assert abs(np.max(extensor) - costigan.mean) < costigan.sd
+    assert abs(knee[0] - bovi.mean["knee_flexion"][0]) < bovi.sd["knee_flexion"][0]
+    for table in (riener, bovi):  # the push-off: the plantarflexor moment's peak before the least ankle angle
+        assert np.argmax(table.mean["ankle_plantarflexor_moment"]) < np.argmin(table.mean["ankle_dorsiflexion"])
+    peak = np.argmax(bovi.mean["ankle_plantarflexor_moment"])
+    assert abs(np.max(riener.mean["ankle_plantarflexor_moment"]) - bovi.mean["ankle_plantarflexor_moment"][peak]) \
+        < bovi.sd["ankle_plantarflexor_moment"][peak]
+    comments = [line for line in RIENER_FILE.read_text().splitlines() if line.startswith("#")]
+    assert any("Riener" in line for line in comments) and any("10.1016/s0966-6362(01)00162-x" in line
+                                                              for line in comments)
+
+
+def test_a_reference_of_means_only_fits_without_its_share_outside(run, tmp_path):
+    """A curves table without SD (a curve read off a figure): r and RMS as with one, the share
+    outside mean ± SD left empty in people.csv, and the figure drawn."""
+    cycle, values = run_curves(run)
+    path = tmp_path / "means.csv"
+    path.write_text(table_text(["cycle_pct", "knee_flexion_mean"], np.column_stack([cycle, values["knee_flexion"] + 4.0])))
+    rows = compare_run(run, [], read_curves(path))
+    assert by(rows, "knee_flexion", "rms").value == pytest.approx(4.0)
+    assert by(rows, "knee_flexion", "r").value == pytest.approx(1.0)
+    assert math.isnan(by(rows, "knee_flexion", "outside_sd_pct").value)
+    out = tmp_path / "people"
+    assert main(["people", str(run.path), "--curves", str(path), "--out", str(out)]) == 0
+    outside = [r for r in csv.DictReader(open(out / "people.csv")) if r["measure"] == "outside_sd_pct"]
+    assert [r["value"] for r in outside] == [""]
+    assert (out / "people.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_powers_are_net_moment_times_velocity(tmp_path):
@@ -245,6 +292,9 @@ def test_cli_curves_alone_takes_the_shipped_table(run, tmp_path, capsys):
     rows = list(csv.DictReader(open(out / "people.csv")))
     fitted = {r["quantity"] for r in rows if r["measure"] == "r"}
     assert fitted == set(QUANTITIES) and {r["source"] for r in rows if r["measure"] == "r"} == {CURVES_FILE.name}
+    assert main(["people", str(run.path), "--curves", "riener", "--out", str(tmp_path / "riener")]) == 0
+    named = {r["source"] for r in csv.DictReader(open(tmp_path / "riener" / "people.csv")) if r["measure"] == "r"}
+    assert named == {RIENER_FILE.name}
     assert main(["people", str(run.path), "--out", str(tmp_path / "bare")]) == 0
     bare = list(csv.DictReader(open(tmp_path / "bare" / "people.csv")))
     assert not [r for r in bare if r["measure"] == "r"]
@@ -280,7 +330,7 @@ def test_cli_marks_a_failed_run(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("text", "says"), [
-    ("cycle_pct,knee_flexion_mean\n0,1\n100,2\n", "has no 'knee_flexion_sd'"),
+    ("cycle_pct,knee_flexion_sd\n0,1\n100,2\n", "has no 'knee_flexion_mean'"),
     ("cycle_pct,knee_flexion_mean,knee_flexion_sd\n0,1,-1\n100,2,1\n", "cannot be negative"),
     ("cycle_pct,knee_flexion_mean,knee_flexion_sd\n0,1,1\n90,2,1\n", "from 0 to 100"),
     ("cycle_pct,elbow_mean,elbow_sd\n0,1,1\n100,2,1\n", "unknown column 'elbow_mean'"),

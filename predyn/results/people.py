@@ -14,10 +14,11 @@ dorsiflexion DOF times its angular velocity per kg (W/kg, + where the joint gene
 
 Two references: the published values predyn ships (``predyn/data/people/stair_ascent_peaks.csv``:
 a quantity's value at the strike, or its stance or cycle extreme, mean ± SD), and a table of
-curves when asked (``cycle_pct`` then ``QUANTITY_mean``, ``QUANTITY_sd`` columns, docs/people.md;
-the shipped :data:`CURVES_FILE` is derived from Bovi et al. 2011's adults stepping up), against
-which each curve it holds gets its correlation, RMS difference and share of the cycle outside
-mean ± SD; a quantity the table lacks gets the run's own extremes.
+curves when asked (``cycle_pct`` then ``QUANTITY_mean`` [and ``QUANTITY_sd``] columns, docs/people.md;
+the shipped ones, :data:`~predyn.references.SHIPPED_CURVES`: Bovi et al. 2011's adults stepping up,
+mean ± SD, and Riener et al. 2002's step-over-step climbing, means), against which each curve it
+holds gets its correlation, RMS difference and share of the cycle outside mean ± SD (where the
+table has an SD); a quantity the table lacks gets the run's own extremes.
 """
 
 from __future__ import annotations
@@ -101,9 +102,9 @@ def _fit(run: np.ndarray, mean: np.ndarray) -> tuple[float, float]:
 
 def curve_rows(cycle: np.ndarray, values: np.ndarray, quantity: str, curves: Curves,
                stance: float = 100.0) -> list[Row]:
-    """r, RMS difference and % outside mean ± SD of the run's curve resampled at the reference's
-    cycle points, r and RMS over those up to ``stance`` % (the run's lift-off), and both curves'
-    extremes (the reference's mean curve)."""
+    """r, RMS difference and % outside mean ± SD (NaN for a reference without SD) of the run's curve
+    resampled at the reference's cycle points, r and RMS over those up to ``stance`` % (the run's
+    lift-off), and both curves' extremes (the reference's mean curve)."""
     mean, sd = curves.mean[quantity], curves.sd[quantity]
     run = np.interp(curves.cycle, cycle, values)
     r, rms = _fit(run, mean)
@@ -112,8 +113,8 @@ def curve_rows(cycle: np.ndarray, values: np.ndarray, quantity: str, curves: Cur
     u, source = unit(quantity), curves.path.name
     return [Row(quantity, "r", "", r, source=source),
             Row(quantity, "rms", u, rms, source=source),
-            Row(quantity, "outside_sd_pct", "%", float(100.0 * np.mean(np.abs(run - mean) > sd + 1e-12)),
-                source=source),
+            Row(quantity, "outside_sd_pct", "%", float(100.0 * np.mean(np.abs(run - mean) > sd + 1e-12))
+                if np.all(np.isfinite(sd)) else math.nan, source=source),
             Row(quantity, "r_stance", "", r_stance, source=source),
             Row(quantity, "rms_stance", u, rms_stance, source=source),
             Row(quantity, "min", u, float(np.min(values)), float(np.min(mean)), source=source),

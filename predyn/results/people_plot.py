@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -69,9 +70,12 @@ def plot_people(runs: Sequence[Run], labels: Sequence[str], table: Sequence[tupl
             ax = axes[row, col]
             if curves is not None and quantity in curves.mean:
                 mean, sd = curves.mean[quantity], curves.sd[quantity]
-                ax.fill_between(curves.cycle, mean - sd, mean + sd, color="0.75", alpha=0.6,
-                                label=f"people, mean ± SD ({curves.path.name})")
-                ax.plot(curves.cycle, mean, color="0.35", lw=1.0)
+                if np.all(np.isfinite(sd)):
+                    ax.fill_between(curves.cycle, mean - sd, mean + sd, color="0.75", alpha=0.6,
+                                    label=f"people, mean ± SD ({curves.path.name})")
+                    ax.plot(curves.cycle, mean, color="0.35", lw=1.0)
+                else:  # a reference of means only
+                    ax.plot(curves.cycle, mean, color="0.35", lw=2.0, label=f"people, mean ({curves.path.name})")
             for k, (run, (cycle, values), (label, rows)) in enumerate(zip(runs, drawn, table)):
                 fit = _fit(rows, quantity)
                 name = f"{label} (FAILED)" if run.failed else label
