@@ -142,8 +142,8 @@ def read_curves(path: Path | str) -> Curves:
     for name in values:
         quantity, _, stat = name.rpartition("_")
         if quantity not in QUANTITIES or stat not in ("mean", "sd"):
-            raise InputError(str(path), "header", f"unknown column {name!r}; expected QUANTITY_mean and "
-                             f"QUANTITY_sd, QUANTITY one of {', '.join(QUANTITIES)}")
+            raise InputError(str(path), "header", f"unknown column {name!r}; expected QUANTITY_mean (and "
+                             f"QUANTITY_sd), QUANTITY one of {', '.join(QUANTITIES)}")
         if stat == "sd" and f"{quantity}_mean" not in values:
             raise InputError(str(path), "header", f"{name!r} has no {quantity + '_mean'!r} beside it")
         (mean if stat == "mean" else sd)[quantity] = values[name]

@@ -155,7 +155,7 @@ def test_riener_curves_climb_step_over_step():
                                                               for line in comments)
 
 
-def test_a_reference_of_means_only_fits_without_its_share_outside(run, tmp_path):
+def test_a_reference_of_means_only_fits_without_its_share_outside(run, tmp_path, capsys):
     """A curves table without SD (a curve read off a figure): r and RMS as with one, the share
     outside mean ± SD left empty in people.csv, and the figure drawn."""
     cycle, values = run_curves(run)
@@ -167,6 +167,7 @@ def test_a_reference_of_means_only_fits_without_its_share_outside(run, tmp_path)
     assert math.isnan(by(rows, "knee_flexion", "outside_sd_pct").value)
     out = tmp_path / "people"
     assert main(["people", str(run.path), "--curves", str(path), "--out", str(out)]) == 0
+    assert "nan" not in capsys.readouterr().out  # the terminal's table leaves the cell empty, as people.csv does
     outside = [r for r in csv.DictReader(open(out / "people.csv")) if r["measure"] == "outside_sd_pct"]
     assert [r["value"] for r in outside] == [""]
     assert (out / "people.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -171,8 +171,8 @@ def printed(table: Sequence[tuple[str, Sequence[Row]]]) -> str:
     for k, r in enumerate(first):
         people = "" if math.isnan(r.people) else f"{r.people:.3g}" + ("" if math.isnan(r.people_sd) else
                                                                       f" ± {r.people_sd:.2g}")
-        lines.append([r.quantity, r.measure, r.unit, *(f"{rows[k].value:.3g}" for _, rows in table), people,
-                      r.source])
+        lines.append([r.quantity, r.measure, r.unit, *("" if math.isnan(rows[k].value) else f"{rows[k].value:.3g}"
+                                                       for _, rows in table), people, r.source])
     widths = [max(len(line[k]) for line in lines) for k in range(len(lines[0]))]
     numeric = range(3, len(lines[0]) - 1)
     return "\n".join("  ".join(c.rjust(w) if k in numeric else c.ljust(w) for k, (c, w) in
