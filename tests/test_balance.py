@@ -72,7 +72,7 @@ def test_the_lateral_margin_is_positive_inside_the_stance_foot(model, foot):
     """Standing on one foot with the XCoM at the body's midline: the margin is the foot's lateral
     border's distance from it, positive on either side; past the border it turns negative."""
     q = standing_q(model)
-    border = lateral_border(model, q, foot)
+    (border,) = lateral_border(model, q[None, :], foot)
     assert (border > 0.05) == (foot == "l") and (border < -0.05) == (foot == "r")
     stance = [[0.0, foot, "ankle_inversion_" + foot, 0.0, 0.0, 700.0, 0.0, border * 0.8, 0.0, 0.0]]
     for xcom_y, sign in ((0.0, 1.0), (1.5 * border, -1.0)):

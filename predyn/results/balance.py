@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from predyn.dynamics.kinematics import link_poses, link_poses_at, point_position
+from predyn.dynamics.kinematics import homogeneous, link_poses, link_poses_at, point_position
 from predyn.model.schema import Model
 from predyn.results.power import Wrench
 from predyn.tables import CONTACT_COLUMNS
@@ -112,15 +112,12 @@ def balance_table(model: Model, time: np.ndarray, q: np.ndarray, qd: np.ndarray,
 
 
 def lateral_border(model: Model, q: np.ndarray, foot: str) -> np.ndarray:
-    """m: the lateral border of a foot at each posture of ``q`` (m, n) — (m,); a posture (n,) gives a
-    number: the largest y of its foot points for the left foot, the least for the right (the body
-    faces +x, its left is +y)."""
+    """m, (m,): the lateral border of a foot at each posture of ``q`` (m, n): the largest y of its
+    foot points for the left foot, the least for the right (the body faces +x, its left is +y)."""
     poses = link_poses_at(model, q)
-    points = [p for p in model.foot_points if p.foot == foot]
-    ys = np.stack([poses[:, model.index(p.link), 1, :3] @ p.offset + poses[:, model.index(p.link), 1, 3]
-                   for p in points], axis=1)  # (m, points)
-    border = ys.max(axis=1) if foot == "l" else ys.min(axis=1)
-    return border if np.ndim(q) == 2 else float(border[0])
+    ys = np.column_stack([(poses[:, model.index(p.link)] @ homogeneous(p.offset))[:, 1, 0]
+                          for p in model.foot_points if p.foot == foot])  # (m, the foot's points)
+    return ys.max(axis=1) if foot == "l" else ys.min(axis=1)
 
 
 def balance_summary(model: Model, table: np.ndarray, q: np.ndarray, contacts: Sequence[Sequence]) -> dict:
