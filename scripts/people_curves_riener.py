@@ -86,12 +86,11 @@ def check(curves: dict[str, np.ndarray], grid: np.ndarray) -> None:
         k = int(np.argmax(values) if kind == "max" else np.argmin(values))
         return float(values[k]), float(grid[window][k])
 
-    full = {q: extreme(q, "max" if q != "ankle_dorsiflexion" else "min", 0, 100) for q in curves}
-    for quantity, kind, window, at in (("knee_extensor_moment", "max", (10, 30), 1),
-                                       ("ankle_plantarflexor_moment", "max", (45, 60), 1),
-                                       ("ankle_dorsiflexion", "min", (60, 75), -1)):
-        value, where = full[quantity]
-        if not (window[0] <= where <= window[1] and np.sign(value) == at):
+    for quantity, kind, window, sign in (("knee_extensor_moment", "max", (10, 30), 1),
+                                         ("ankle_plantarflexor_moment", "max", (45, 60), 1),
+                                         ("ankle_dorsiflexion", "min", (60, 75), -1)):
+        value, where = extreme(quantity, kind, 0, 100)  # over the whole cycle
+        if not (window[0] <= where <= window[1] and np.sign(value) == sign):
             sys.exit(f"{quantity}: its {kind} {value:.3g} at {where:.0f} % is not where its sign convention puts it")
     for quantity, kind, window, figure, tol in FIGURE_CHECKS:
         value, where = extreme(quantity, kind, *window)
