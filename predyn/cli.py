@@ -192,12 +192,17 @@ def cmd_people(args: argparse.Namespace) -> int:
     from predyn.results.run import read_run
 
     runs = [read_run(p) for p in args.runs]
-    curves = read_curves(SHIPPED_CURVES.get(args.curves, args.curves)) if args.curves else None
+    references = [read_curves(SHIPPED_CURVES.get(name, name)) for name in args.curves or ()]
+    names = [curves.path.name for curves in references]
+    twice = next((name for k, name in enumerate(names) if name in names[:k]), None)
+    if twice is not None:
+        raise InputError("--curves", twice, "is given twice (or two tables share its file name): "
+                         "each table's rows are named after its file")
     out = Path(args.out)
     if out.resolve() in {r.path.resolve() for r in runs}:
         raise InputError("--out", args.out, "is one of the runs; choose another folder")
     labels = unique_labels(runs)
-    table = write_people(runs, labels, out, curves)
+    table = write_people(runs, labels, out, references)
     sys.stdout.write(printed(table))
     for run, label in zip(runs, labels):
         status, reason = run_status(run)
@@ -291,12 +296,12 @@ def parser() -> argparse.ArgumentParser:
     people = sub.add_parser(
         "people", help="runs beside healthy adults climbing stairs: published values, and curves if asked")
     people.add_argument("runs", nargs="+", metavar="RUN_DIR", help="run directories (written by predyn solve)")
-    people.add_argument("--curves", metavar="NAME|FILE", nargs="?", const="bovi",
+    people.add_argument("--curves", metavar="NAME|FILE", nargs="?", const="bovi", action="append",
                         help="people's curves over the cycle: 'bovi' (the default of --curves alone: Bovi et al. "
                              "2011's adults stepping up, mean ± SD; its stance is a stair stance, its swing does not "
                              "climb), 'riener' (Riener et al. 2002's step-over-step climbing at 30°, means of hip, knee "
                              "and ankle angles and moments), or a table FILE: cycle_pct, then QUANTITY_mean [and "
-                             "QUANTITY_sd] columns (docs/people.md)")
+                             "QUANTITY_sd] columns (docs/people.md); repeat it for several tables in one figure")
     people.add_argument("--out", default="people", help="folder for people.csv and people.png (default: ./people)")
     people.add_argument("--in-runs", action="store_true", help="also write each run's own rows into RUN_DIR/people.csv")
     people.set_defaults(func=cmd_people)

@@ -69,6 +69,11 @@ class Curves:
     mean: dict[str, np.ndarray]
     sd: dict[str, np.ndarray]
 
+    @property
+    def name(self) -> str:
+        """A short name for legends: the shipped table's (:data:`SHIPPED_CURVES`), else the file's stem."""
+        return next((name for name, path in SHIPPED_CURVES.items() if path == self.path.resolve()), self.path.stem)
+
 
 def _number(path: Path, where: str, text: str, empty_ok: bool = False) -> float:
     """``text`` as a finite number (NaN where ``empty_ok`` and empty), else InputError naming ``where``."""

@@ -161,7 +161,7 @@ def test_a_reference_of_means_only_fits_without_its_share_outside(run, tmp_path,
     cycle, values = run_curves(run)
     path = tmp_path / "means.csv"
     path.write_text(table_text(["cycle_pct", "knee_flexion_mean"], np.column_stack([cycle, values["knee_flexion"] + 4.0])))
-    rows = compare_run(run, [], read_curves(path))
+    rows = compare_run(run, [], [read_curves(path)])
     assert by(rows, "knee_flexion", "rms").value == pytest.approx(4.0)
     assert by(rows, "knee_flexion", "r").value == pytest.approx(1.0)
     assert math.isnan(by(rows, "knee_flexion", "outside_sd_pct").value)
@@ -202,7 +202,7 @@ def test_a_partial_curves_table_measures_what_it_has(run, tmp_path):
     path = tmp_path / "knee.csv"
     path.write_text(table_text(["cycle_pct", "knee_flexion_mean", "knee_flexion_sd"],
                                np.column_stack([cycle, values["knee_flexion"] + 3.0, np.full(cycle.size, 1.0)])))
-    rows = compare_run(run, [], read_curves(path))
+    rows = compare_run(run, [], [read_curves(path)])
     assert by(rows, "knee_flexion", "rms").value == pytest.approx(3.0)
     hip = {r.measure for r in rows if r.quantity == "hip_flexion"}
     assert hip == {"min", "max"}
@@ -210,7 +210,7 @@ def test_a_partial_curves_table_measures_what_it_has(run, tmp_path):
 
 
 def test_a_run_equal_to_the_mean_fits_exactly(run, tmp_path):
-    rows = compare_run(run, [], read_curves(curves_file(tmp_path / "c.csv", run)))
+    rows = compare_run(run, [], [read_curves(curves_file(tmp_path / "c.csv", run))])
     for quantity in QUANTITIES:
         assert by(rows, quantity, "r").value == pytest.approx(1.0)
         assert by(rows, quantity, "rms").value == pytest.approx(0.0, abs=1e-12)
@@ -223,7 +223,7 @@ def test_a_run_equal_to_the_mean_fits_exactly(run, tmp_path):
 
 @pytest.mark.parametrize(("sd", "outside"), [(2.0, 100.0), (10.0, 0.0)])
 def test_a_shifted_run_differs_by_the_shift(run, tmp_path, sd, outside):
-    rows = compare_run(run, [], read_curves(curves_file(tmp_path / "c.csv", run, shift=5.0, sd=sd)))
+    rows = compare_run(run, [], [read_curves(curves_file(tmp_path / "c.csv", run, shift=5.0, sd=sd))])
     knee = by(rows, "knee_flexion", "rms")
     assert knee.value == pytest.approx(5.0) and knee.unit == "deg"
     assert by(rows, "knee_flexion", "rms_stance").value == pytest.approx(5.0)
@@ -243,7 +243,7 @@ def test_stance_measures_see_only_the_stance(run, tmp_path):
     path = tmp_path / "knee.csv"
     path.write_text(table_text(["cycle_pct", "knee_flexion_mean", "knee_flexion_sd"],
                                np.column_stack([cycle, knee, np.full(cycle.size, 1.0)])))
-    rows = compare_run(run, [], read_curves(path))
+    rows = compare_run(run, [], [read_curves(path)])
     assert by(rows, "knee_flexion", "rms_stance").value == pytest.approx(0.0, abs=1e-12)
     assert by(rows, "knee_flexion", "r_stance").value == pytest.approx(1.0)
     assert by(rows, "knee_flexion", "rms").value > 1.0
@@ -300,6 +300,32 @@ def test_cli_curves_alone_takes_the_shipped_table(run, tmp_path, capsys):
     bare = list(csv.DictReader(open(tmp_path / "bare" / "people.csv")))
     assert not [r for r in bare if r["measure"] == "r"]
     capsys.readouterr()
+
+
+def test_several_references_measure_the_run_against_each(run, tmp_path, capsys):
+    """Two tables in one call: each quantity's fit against each, its rows named after its table;
+    the knee's least stance flexion beside each; a quantity only one table holds is fitted once."""
+    cycle, values = run_curves(run)
+    knee_only = tmp_path / "knee_only.csv"
+    knee_only.write_text(table_text(["cycle_pct", "knee_flexion_mean"],
+                                    np.column_stack([cycle, values["knee_flexion"] + 4.0])))
+    full = curves_file(tmp_path / "full.csv", run, shift=1.0)
+    rows = compare_run(run, [], [read_curves(knee_only), read_curves(full)])
+    rms = {r.source: r.value for r in rows if (r.quantity, r.measure) == ("knee_flexion", "rms")}
+    assert rms == pytest.approx({"knee_only.csv": 4.0, "full.csv": 1.0})
+    least = {r.source: r.people - r.value for r in rows if (r.quantity, r.measure) == ("knee_flexion", "min_stance")}
+    assert least == pytest.approx({"knee_only.csv": 4.0, "full.csv": 1.0})
+    assert [r.source for r in rows if (r.quantity, r.measure) == ("hip_flexion", "rms")] == ["full.csv"]
+    out = tmp_path / "people"
+    assert main(["people", str(run.path), "--curves", str(knee_only), "--curves", "--out", str(out)]) == 0
+    fitted = {(r["quantity"], r["source"]) for r in csv.DictReader(open(out / "people.csv")) if r["measure"] == "r"}
+    assert fitted == {("knee_flexion", "knee_only.csv")} | {(q, CURVES_FILE.name) for q in QUANTITIES}
+    assert (out / "people.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["people", str(run.path), "--curves", "riener", "--curves", "riener",
+                 "--out", str(tmp_path / "twice")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "given twice" in err[0] and RIENER_FILE.name in err[0]
+    assert not (tmp_path / "twice").exists()
 
 
 def test_cli_refuses_a_folder_that_is_not_a_run(run, tmp_path, capsys):

@@ -12,13 +12,14 @@ body mass (N·m/kg), extensor (hip, knee), abductor (hip) and plantarflexor (ank
 dorsiflexion DOF times its angular velocity per kg (W/kg, + where the joint generates energy):
 (τ + τ_passive) q̇ / m, the sagittal joint power of gait analysis.
 
-Two references: the published values predyn ships (``predyn/data/people/stair_ascent_peaks.csv``:
-a quantity's value at the strike, or its stance or cycle extreme, mean ± SD), and a table of
+Two kinds of reference: the published values predyn ships (``predyn/data/people/stair_ascent_peaks.csv``:
+a quantity's value at the strike, or its stance or cycle extreme, mean ± SD), and tables of
 curves when asked (``cycle_pct`` then ``QUANTITY_mean`` [and ``QUANTITY_sd``] columns, docs/people.md;
 the shipped ones, :data:`~predyn.references.SHIPPED_CURVES`: Bovi et al. 2011's adults stepping up,
-mean ± SD, and Riener et al. 2002's step-over-step climbing, means), against which each curve it
-holds gets its correlation, RMS difference and share of the cycle outside mean ± SD (where the
-table has an SD); a quantity the table lacks gets the run's own extremes.
+mean ± SD, and Riener et al. 2002's step-over-step climbing, means), against each of which every
+curve it holds gets its correlation, RMS difference and share of the cycle outside mean ± SD (where
+the table has an SD), in rows whose ``source`` names the table; a quantity no table holds gets the
+run's own extremes.
 """
 
 from __future__ import annotations
@@ -121,24 +122,25 @@ def curve_rows(cycle: np.ndarray, values: np.ndarray, quantity: str, curves: Cur
             Row(quantity, "max", u, float(np.max(values)), float(np.max(mean)), source=source)]
 
 
-def compare_run(run: Run, peaks: Sequence[Peak], curves: Curves | None = None) -> list[Row]:
-    """The run against ``peaks`` and, where given, ``curves``; without a curve for a quantity,
-    the run's own extremes. The knee's least stance flexion is always there (its
-    hyperextension check), beside the reference mean curve's where there is one."""
+def compare_run(run: Run, peaks: Sequence[Peak], references: Sequence[Curves] = ()) -> list[Row]:
+    """The run against ``peaks`` and each of the curves tables ``references`` in turn; for a
+    quantity none of them holds, the run's own extremes. The knee's least stance flexion is
+    always there (its hyperextension check), beside each reference mean curve's where there are any."""
     cycle, values = run_curves(run)
     stance = stance_share(run)
     rows = []
     for quantity in QUANTITIES:
-        if curves is not None and quantity in curves.mean:
+        holding = [curves for curves in references if quantity in curves.mean]
+        for curves in holding:
             rows += curve_rows(cycle, values[quantity], quantity, curves, stance)
-        else:
+        if not holding:
             rows += [Row(quantity, m, unit(quantity), measure(cycle, values[quantity], m, stance))
                      for m in ("min", "max")]
     knee = Row("knee_flexion", "min_stance", "deg", measure(cycle, values["knee_flexion"], "min_stance", stance))
-    if curves is not None and "knee_flexion" in curves.mean:
-        people = measure(curves.cycle, curves.mean["knee_flexion"], "min_stance", stance)
-        knee = Row(knee.quantity, knee.measure, knee.unit, knee.value, people, source=curves.path.name)
-    rows.append(knee)
+    knees = [Row(knee.quantity, knee.measure, knee.unit, knee.value,
+                 measure(curves.cycle, curves.mean["knee_flexion"], "min_stance", stance), source=curves.path.name)
+             for curves in references if "knee_flexion" in curves.mean]
+    rows += knees or [knee]
     for p in peaks:
         rows.append(Row(p.quantity, p.measure, unit(p.quantity), measure(cycle, values[p.quantity], p.measure, stance),
                         p.mean, p.sd, p.source))
@@ -179,14 +181,15 @@ def printed(table: Sequence[tuple[str, Sequence[Row]]]) -> str:
                                enumerate(zip(line, widths))).rstrip() for line in lines) + "\n"
 
 
-def write_people(runs: Sequence[Run], labels: Sequence[str], out: Path, curves: Curves | None = None,
+def write_people(runs: Sequence[Run], labels: Sequence[str], out: Path, references: Sequence[Curves] = (),
                  peaks: Sequence[Peak] | None = None) -> list[tuple[str, list[Row]]]:
-    """``out``/people.csv and people.png for ``runs`` (``out`` made where missing); the table."""
+    """``out``/people.csv and people.png for ``runs`` against ``peaks`` and the curves tables
+    ``references`` (``out`` made where missing); the table."""
     from predyn.results.people_plot import plot_people
 
     peaks = read_peaks() if peaks is None else peaks
-    table = [(label, compare_run(run, peaks, curves)) for run, label in zip(runs, labels)]
+    table = [(label, compare_run(run, peaks, references)) for run, label in zip(runs, labels)]
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "people.csv", csv_text(table))
-    plot_people(runs, labels, table, peaks, curves, out / "people.png")
+    plot_people(runs, labels, table, peaks, references, out / "people.png")
     return table

@@ -1,8 +1,9 @@
 """``predyn people``'s figure (PNG): each run's left-leg sagittal angles, moments and powers, its hip's
-adduction and abductor moment, and its pelvis roll, tilt and rotation over the leg's cycle, beside people's mean ± SD band where a curves table
-was given and the published values (:mod:`predyn.results.people`) in black.
+adduction and abductor moment, and its pelvis roll, tilt and rotation over the leg's cycle, beside
+each curves table given (its mean ± SD band, or its mean line where it has no SD; one style per
+table) and the published values (:mod:`predyn.results.people`) in black.
 
-Each run's correlation and RMS difference with the band's mean, over the cycle and over the
+Each run's correlation and RMS difference with each table's mean, over the cycle and over the
 run's stance, stand in its legend entry, and in the panel's title when one run is drawn. A failed run is drawn dashed.
 """
 
@@ -34,13 +35,39 @@ PANELS = (("hip_flexion", "knee_flexion", "ankle_dorsiflexion"),
           ("pelvis_roll", "pelvis_tilt", "pelvis_rotation"))
 
 
-def _fit(rows: Sequence[Row], quantity: str) -> str:
-    """"r 0.93, RMS 12.1 deg (stance 0.97, 5.2)" of ``quantity`` in a run's rows; "" without a curve."""
-    got = {r.measure: r for r in rows if r.quantity == quantity}
-    if "r" not in got:
-        return ""
-    return (f"r {got['r'].value:.2f}, RMS {got['rms'].value:.3g} {got['rms'].unit} "
-            f"(stance {got['r_stance'].value:.2f}, {got['rms_stance'].value:.3g})")
+# each curves table's (band colour, mean-line colour, line style), in the order given
+REFERENCE_STYLES = (("0.75", "0.35", "-"), ("navajowhite", "saddlebrown", "--"), ("lightsteelblue", "midnightblue", ":"))
+
+
+def _fit(rows: Sequence[Row], quantity: str, references: Sequence[Curves]) -> str:
+    """"r 0.93, RMS 12.1 deg (stance 0.97, 5.2)" of ``quantity`` in a run's rows against its table;
+    against several, "riener r 0.98, RMS 7.03; bovi r 0.73, RMS 20" (the whole cycle's only, in
+    the quantity's unit); "" without a curve."""
+    fits = []
+    for curves in references:
+        got = {r.measure: r for r in rows if r.quantity == quantity and r.source == curves.path.name}
+        if "r" not in got:
+            continue
+        r, rms = got["r"].value, got["rms"].value
+        fits.append(f"{curves.name} r {r:.2f}, RMS {rms:.3g}" if len(references) > 1 else
+                    f"r {r:.2f}, RMS {rms:.3g} {got['rms'].unit} "
+                    f"(stance {got['r_stance'].value:.2f}, {got['rms_stance'].value:.3g})")
+    return "; ".join(fits)
+
+
+def _draw_references(ax, references: Sequence[Curves], quantity: str) -> None:
+    """Each table's mean ± SD band and mean line, or its mean alone (a thicker line), in its style."""
+    for k, curves in enumerate(references):
+        if quantity not in curves.mean:
+            continue
+        band, line, style = REFERENCE_STYLES[k % len(REFERENCE_STYLES)]
+        mean, sd = curves.mean[quantity], curves.sd[quantity]
+        if np.all(np.isfinite(sd)):
+            ax.fill_between(curves.cycle, mean - sd, mean + sd, color=band, alpha=0.6,
+                            label=f"people, mean ± SD ({curves.name})")
+            ax.plot(curves.cycle, mean, color=line, ls=style, lw=1.0)
+        else:  # a reference of means only
+            ax.plot(curves.cycle, mean, color=line, ls=style, lw=2.0, label=f"people, mean ({curves.name})")
 
 
 def _draw_peaks(ax, peaks: Sequence[Peak], quantity: str, stance: float) -> None:
@@ -59,31 +86,24 @@ def _draw_peaks(ax, peaks: Sequence[Peak], quantity: str, stance: float) -> None
 
 
 def plot_people(runs: Sequence[Run], labels: Sequence[str], table: Sequence[tuple[str, Sequence[Row]]],
-                peaks: Sequence[Peak], curves: Curves | None, path: Path) -> None:
+                peaks: Sequence[Peak], references: Sequence[Curves], path: Path) -> None:
     """5 × 3 panels (sagittal angles, moments and powers, the hip's frontal plane, pelvis) of every run
-    against people, in one PNG."""
+    against people (``peaks`` and the curves tables ``references``), in one PNG."""
     fig, axes = plt.subplots(len(PANELS), 3, figsize=(14, 18), sharex=True)
     stance = stance_share(runs[0])
     drawn = [run_curves(run) for run in runs]  # (cycle, curves) of each run
     for row, quantities in enumerate(PANELS):
         for col, quantity in enumerate(quantities):
             ax = axes[row, col]
-            if curves is not None and quantity in curves.mean:
-                mean, sd = curves.mean[quantity], curves.sd[quantity]
-                if np.all(np.isfinite(sd)):
-                    ax.fill_between(curves.cycle, mean - sd, mean + sd, color="0.75", alpha=0.6,
-                                    label=f"people, mean ± SD ({curves.path.name})")
-                    ax.plot(curves.cycle, mean, color="0.35", lw=1.0)
-                else:  # a reference of means only
-                    ax.plot(curves.cycle, mean, color="0.35", lw=2.0, label=f"people, mean ({curves.path.name})")
+            _draw_references(ax, references, quantity)
             for k, (run, (cycle, values), (label, rows)) in enumerate(zip(runs, drawn, table)):
-                fit = _fit(rows, quantity)
+                fit = _fit(rows, quantity, references)
                 name = f"{label} (FAILED)" if run.failed else label
                 ax.plot(cycle, values[quantity], color=f"C{k % 10}", ls="--" if run.failed else "-", lw=1.4,
                         label=f"{name}: {fit}" if fit else name)
             _draw_peaks(ax, peaks, quantity, stance)
             title = f"{QUANTITIES[quantity][2]} ({unit(quantity)})"
-            fit = _fit(table[0][1], quantity) if len(runs) == 1 else ""
+            fit = _fit(table[0][1], quantity, references) if len(runs) == 1 else ""
             ax.set_title(f"{title}\n{fit}" if fit else title, fontsize=10)
             ax.axvline(stance, color="0.6", ls="--", lw=0.8)
             ax.grid(alpha=0.3)
