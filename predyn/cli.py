@@ -92,19 +92,15 @@ def cmd_model_mjcf(args: argparse.Namespace) -> int:
 
 
 def cmd_inverse(args: argparse.Namespace) -> int:
-    from predyn.inverse import balance_rows, write_torques
-    from predyn.results.balance import BALANCE_FILE, COLUMNS
-    from predyn.tables import table_text, write_atomic
+    from predyn.inverse import write_dynamics
 
     if len(args.paths) not in (1, 2):
         raise InputError("predyn inverse", "", "expected [MODEL] DIR")
     directory = Path(args.paths[-1])
     own = directory / "model.toml"  # a run directory's own body (with its backpack)
     model = load_model(args.paths[0] if len(args.paths) == 2 else (own if own.is_file() else None))
-    balance = balance_rows(model, directory)  # all inputs read and checked before anything is written
-    out = write_torques(model, directory)
-    write_atomic(directory / BALANCE_FILE, table_text(COLUMNS, balance))
-    print(f"wrote {out} and {directory / BALANCE_FILE}")
+    written = write_dynamics(model, directory)  # all inputs read and checked before anything is written
+    print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
 

@@ -13,7 +13,7 @@ from predyn.dynamics.lagrange import ExternalLoad, inverse_dynamics
 from predyn.errors import InputError
 from predyn.model.passive import has_passive, passive_torques
 from predyn.model.schema import Model
-from predyn.results.balance import balance_table
+from predyn.results.balance import BALANCE_FILE, COLUMNS as BALANCE_COLUMNS, balance_table
 from predyn.results.power import POWER_FILE, contact_wrenches, joint_powers, load_wrenches, power_dofs
 from predyn.tables import (CONTACT_COLUMNS, LOAD_COLUMNS, read_contacts, read_dof_table, read_loads, table_text,
                            write_atomic)
@@ -109,38 +109,40 @@ def joint_torques(model: Model, directory: Path) -> tuple[np.ndarray, np.ndarray
     return t, _torques(model, directory, t, series)
 
 
-def balance_rows(model: Model, directory: Path) -> np.ndarray:
-    """``balance.csv``'s rows for the motion stored in ``directory`` with its ``contacts.csv`` and
-    ``loads.csv`` (:func:`~predyn.results.balance.balance_table`); InputError on the same bad input as
-    :func:`joint_torques`."""
-    t, series = _states(model, directory)
-    rows = _wrench_rows(Path(directory))
-    _load_slots(model, rows, t)  # every row's link and time checked
+def _balance(model: Model, rows: list[tuple[Path, int, dict]], t: np.ndarray, series: list[np.ndarray]) -> np.ndarray:
+    """``balance.csv``'s rows (:func:`~predyn.results.balance.balance_table`) of the states with the
+    wrench ``rows`` of the directory's contacts and loads."""
     ground = contact_wrenches([[r[c] for c in CONTACT_COLUMNS] for path, _, r in rows if path.name == "contacts.csv"])
     loads = load_wrenches([[r[c] for c in LOAD_COLUMNS] for path, _, r in rows if path.name == "loads.csv"])
     return balance_table(model, t, series[0], series[1], ground, loads)
 
 
-def write_torques(model: Model, directory: Path) -> Path:
-    """Compute and write ``directory/torques.csv`` (all inputs are read before writing). With
-    passive joint moments in the model, ``torques.csv`` is the active (muscles') part and
-    ``passive_torques.csv`` the passive one, their sum what the joints transmit; otherwise a
-    ``passive_torques.csv`` left from an earlier model is removed. ``powers.csv``: each joint's
-    net moment times its velocity (:mod:`predyn.results.power`)."""
+def write_dynamics(model: Model, directory: Path) -> list[Path]:
+    """Compute, from the motion stored in ``directory`` with its contacts and loads, and write
+    (everything computed before anything is written) the tables of its dynamics; the paths written.
+    ``torques.csv``: with passive joint moments in the model the active (muscles') part, and
+    ``passive_torques.csv`` the passive one, their sum what the joints transmit (otherwise a
+    ``passive_torques.csv`` left from an earlier model is removed); ``powers.csv``: each joint's
+    net moment times its velocity (:mod:`predyn.results.power`); ``balance.csv``: the body's
+    balance (:mod:`predyn.results.balance`)."""
     directory = Path(directory)
     t, series = _states(model, directory)
     net = _torques(model, directory, t, series)
+    balance = _balance(model, _wrench_rows(directory), t, series)
     names = ["time", *model.dof_names]
+    tables = {}
     passive_file = directory / PASSIVE_FILE
     tau = net
     if has_passive(model):
         passive = passive_torques(model, series[0], series[1])
-        write_atomic(passive_file, table_text(names, np.column_stack([t, passive])))
+        tables[passive_file] = table_text(names, np.column_stack([t, passive]))
         tau = net - passive
-    else:
+    tables[directory / "torques.csv"] = table_text(names, np.column_stack([t, tau]))
+    tables[directory / POWER_FILE] = table_text(["time", *(model.dofs[i].name for i in power_dofs(model))],
+                                                np.column_stack([t, joint_powers(model, series[1], net)]))
+    tables[directory / BALANCE_FILE] = table_text(BALANCE_COLUMNS, balance)
+    if not has_passive(model):
         passive_file.unlink(missing_ok=True)
-    out = directory / "torques.csv"
-    write_atomic(out, table_text(names, np.column_stack([t, tau])))
-    write_atomic(directory / POWER_FILE, table_text(["time", *(model.dofs[i].name for i in power_dofs(model))],
-                                                    np.column_stack([t, joint_powers(model, series[1], net)])))
-    return out
+    for path, text in tables.items():
+        write_atomic(path, text)
+    return list(tables)

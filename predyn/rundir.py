@@ -19,16 +19,16 @@ import numpy as np
 from predyn import __version__
 from predyn.errors import InputError
 from predyn.gait import gait_summary
-from predyn.inverse import PASSIVE_FILE, write_torques
+from predyn.inverse import PASSIVE_FILE, write_dynamics
 from predyn.model.io import model_to_toml
 from predyn.model.schema import Model
 from predyn.optim.earlier import STATE_FILE, solver_state
 from predyn.results.capacity import CAPACITY_FILE, capacity_dofs, capacity_summary, capacity_table
-from predyn.results.balance import BALANCE_FILE, COLUMNS as BALANCE_COLUMNS, balance_summary, balance_table
+from predyn.results.balance import BALANCE_FILE, COLUMNS as BALANCE_COLUMNS, balance_summary
 from predyn.results.power import Wrench, contact_wrenches, joint_powers, load_wrenches, work_summary, wrench_power
 from predyn.stride import stride
 from predyn.study import StudyResult
-from predyn.tables import CONTACT_COLUMNS, LOAD_COLUMNS, read_dof_table, table_text, write_atomic
+from predyn.tables import CONTACT_COLUMNS, LOAD_COLUMNS, read_columns, read_dof_table, table_text, write_atomic
 from predyn.urdf import to_urdf
 
 
@@ -186,7 +186,7 @@ def write_run(result: StudyResult, out: Path, views: bool = True) -> None:
         if carried.loads.box is not None or carried.forces:
             write_atomic(tmp / "loads.csv", table_text(LOAD_COLUMNS, data["loads"]))
         body = carried.file_model()  # with its backpack: what model.urdf describes
-        write_torques(body, tmp)  # the torques (and powers) anyone can recompute from the files above
+        write_dynamics(body, tmp)  # the torques, powers and balance anyone can recompute from the files above
         write_atomic(tmp / "model.urdf", to_urdf(model, carried.fixed_bodies()))
         write_atomic(tmp / MODEL_FILE, model_to_toml(body))  # the same body for predyn's own readers
         info = summary(result)
@@ -204,8 +204,7 @@ def write_run(result: StudyResult, out: Path, views: bool = True) -> None:
                                     model.total_mass, tr.plan.weight, tr.plan.step_time, tr.plan.t_ds)
         wrenches = {"ground": contact_wrenches(data["contacts"]), "loads": load_wrenches(data["loads"])}
         info["work"] = _work(body, data, wrenches, active, tau, tr.plan.step_time, tr.task.stairs.step_height)
-        balance = balance_table(body, data["time"], data["q"], data["qd"], wrenches["ground"], wrenches["loads"])
-        write_atomic(tmp / BALANCE_FILE, table_text(BALANCE_COLUMNS, balance))
+        balance = read_columns(tmp / BALANCE_FILE, BALANCE_COLUMNS)
         info["balance"] = balance_summary(body, balance, data["q"], data["contacts"])
         write_atomic(tmp / "summary.json", json_text(info))
         if result.report.multipliers is not None:

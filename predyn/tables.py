@@ -29,16 +29,30 @@ def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
     return [h.strip() for h in rows[0]], rows[1:]
 
 
-def _floats(path: Path, column: str, values: list[str], line0: int = 2) -> np.ndarray:
+def _floats(path: Path, column: str, values: list[str], line0: int = 2, nan_ok: bool = False) -> np.ndarray:
     out = np.empty(len(values))
     for k, v in enumerate(values):
         try:
             out[k] = float(v)
         except ValueError:
             raise InputError(str(path), f"line {line0 + k}, column {column!r}", f"{v!r} is not a number") from None
-    if not np.all(np.isfinite(out)):
+    if np.any(np.isinf(out)) or not (nan_ok or np.all(np.isfinite(out))):
         raise InputError(str(path), f"column {column!r}", "contains a non-finite value")
     return out
+
+
+def read_columns(path: Path, columns: Sequence[str]) -> np.ndarray:
+    """Values (m, len(columns)) of a table whose header is exactly ``columns`` (NaN allowed: a
+    quantity undefined at a sample, e.g. a centre of pressure with nothing on the ground)."""
+    header, rows = _rows(path)
+    if header != list(columns):
+        raise InputError(str(path), "header", f"expected {','.join(columns)}")
+    if not rows:
+        raise InputError(str(path), "", "no data rows")
+    for k, r in enumerate(rows):
+        if len(r) != len(header):
+            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
+    return np.column_stack([_floats(path, name, [r[i] for r in rows], nan_ok=True) for i, name in enumerate(header)])
 
 
 def read_dof_table(path: Path, dof_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:

@@ -82,3 +82,22 @@ def test_the_lateral_margin_is_positive_inside_the_stance_foot(model, foot):
         assert margin["stance_foot"] == foot
         assert np.sign(margin["least"]) == sign
         assert abs(margin["least"]) == pytest.approx(abs(border - xcom_y))
+
+
+def test_a_run_reads_its_balance_file_and_computes_it_without_one(tmp_path):
+    """``Run.balance``: the rows ``predyn inverse`` writes (NaN where nothing is on the ground,
+    read back as NaN), and the same rows computed from the motion for a run without the file."""
+    from fakerun import fake_run
+    from predyn.cli import main
+    from predyn.results.run import read_run
+
+    path = fake_run(tmp_path / "run")
+    contacts = (path / "contacts.csv").read_text().splitlines()
+    fields = contacts[3].split(",")
+    fields[5] = "0.0"  # fz: the foot carries nothing at the third sample
+    (path / "contacts.csv").write_text("\n".join([*contacts[:3], ",".join(fields), *contacts[4:]]) + "\n")
+    computed = read_run(path).balance
+    assert np.isnan(computed[2, COLUMNS.index("cop_x")]) and not np.isnan(computed[3, COLUMNS.index("cop_x")])
+    assert main(["inverse", str(path)]) == 0
+    read = read_run(path).balance
+    np.testing.assert_array_equal(read, computed)  # NaN where NaN, every number to its last digit

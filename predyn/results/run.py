@@ -19,9 +19,9 @@ from predyn.inverse import PASSIVE_FILE
 from predyn.model.io import load_model
 from predyn.model.schema import Model
 from predyn.model.strength import capacity_share
-from predyn.results.balance import balance_table
+from predyn.results.balance import BALANCE_FILE, COLUMNS as BALANCE_COLUMNS, balance_table
 from predyn.results.power import contact_wrenches, load_wrenches
-from predyn.tables import CONTACT_COLUMNS, LOAD_COLUMNS, read_contacts, read_dof_table, read_loads
+from predyn.tables import CONTACT_COLUMNS, LOAD_COLUMNS, read_columns, read_contacts, read_dof_table, read_loads
 
 REQUIRED = ("summary.json", "motion.csv", "velocities.csv", "accelerations.csv", "torques.csv", "contacts.csv",
             "model.urdf")
@@ -124,8 +124,11 @@ class Run:
 
     @cached_property
     def balance(self) -> np.ndarray:
-        """``balance.csv``'s rows (:func:`~predyn.results.balance.balance_table`), computed from the
-        motion, the velocities, the contacts and the loads (so runs older than the file have them too)."""
+        """``balance.csv``'s rows (:func:`~predyn.results.balance.balance_table`); for a run older than
+        the file, computed from the motion, the velocities, the contacts and the loads."""
+        path = self.path / BALANCE_FILE
+        if path.is_file():
+            return read_columns(path, BALANCE_COLUMNS)
         time, q = self.motion
         return balance_table(self.model, time, q, self.velocities[1], contact_wrenches(self.contacts),
                              load_wrenches(self.loads))
