@@ -24,6 +24,7 @@ touches at most ``WINDOW`` consecutive control points of each DOF.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -35,6 +36,7 @@ from predyn.optim.tape import MappedTape
 
 N_PARTS = 3  # j, j̇, j̈
 WINDOW = 4  # control points of one DOF a cubic B-spline node depends on, at most
+EVALUATED = ("first", "hessian", "outer")  # the node kinds' functions an iterate evaluates
 
 
 class NodeKindDerivatives:
@@ -109,6 +111,17 @@ class NodeKindDerivatives:
                        np.eye(self.z.numel())])
         total = pattern(self.hessian.sparsity_out(0)) + jr.T @ jr + m.T @ pattern(self.outer.sparsity_out(1)) @ m
         return (total > 0).astype(float)
+
+
+def read_tapes(blocks: list["NodeBlock"], threads: int = 2) -> None:
+    """Read the tapes the ``blocks`` evaluate on, ``threads`` at a time: CasADi lets go of Python's
+    lock while it serializes a Function (most of a tape's seconds). The functions themselves are
+    built first, on this thread: CasADi's symbolic operations are not documented as thread-safe."""
+    wanted = {(id(b.derivatives), name): (b.derivatives, name) for b in blocks for name in b.tapes_wanted()}
+    for kind, name in wanted.values():
+        getattr(kind, name)
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        list(pool.map(lambda job: job[0].tape(job[1]), wanted.values()))
 
 
 class Buffered:
@@ -241,7 +254,7 @@ class NodeBlock:
         else in CasADi's VM; in the VM for a kind of one node too (a node Hessian: 6.4 ms in the VM,
         9.6 ms on the tape)."""
         fn = getattr(self.derivatives, name)
-        if tape.evaluation() == "tape" and self.n_nodes > 1:
+        if name in self.tapes_wanted():
             node_tape = self.derivatives.tape(name)
             if node_tape is not None:
                 try:
@@ -250,10 +263,14 @@ class NodeBlock:
                     pass
         return Buffered(self._map(fn))
 
+    def tapes_wanted(self) -> list[str]:
+        """The node kind's functions (``first``, ``hessian``, ``outer``) these nodes evaluate on tapes."""
+        return list(EVALUATED) if tape.evaluation() == "tape" and self.n_nodes > 1 else []
+
     def prepare(self) -> None:
         """Build the evaluators of the derivatives now (reading tapes takes seconds), not at first use."""
-        for evaluator in ("_first", "_hessian", "_outer"):
-            getattr(self, evaluator)
+        for name in EVALUATED:
+            getattr(self, f"_{name}")
 
     @cached_property
     def _first(self) -> Buffered | MappedTape:

@@ -16,7 +16,8 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from predyn.optim.derivatives import N_PARTS, WINDOW, Buffered, FirstOrder, NodeBlock, add_window_products, pattern
+from predyn.optim.derivatives import (N_PARTS, WINDOW, Buffered, FirstOrder, NodeBlock, add_window_products, pattern,
+                                      read_tapes)
 
 
 class _BufferCallback(ca.Callback):
@@ -78,6 +79,7 @@ class NodeDerivatives:
         self._cached: tuple[list[FirstOrder], list[np.ndarray]] = ([], [])
         self._jacobian_pattern()
         self._hessian_pattern()
+        read_tapes(blocks)
         for b in blocks:
             b.prepare()
 
