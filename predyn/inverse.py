@@ -93,9 +93,10 @@ def _states(model: Model, directory: Path) -> tuple[np.ndarray, list[np.ndarray]
     return t, series
 
 
-def _torques(model: Model, directory: Path, t: np.ndarray, series: list[np.ndarray]) -> np.ndarray:
-    """Generalized forces (m, n_dof) of the states, with the directory's contacts and loads."""
-    slots, loads = _load_slots(model, _wrench_rows(Path(directory)), t)
+def _torques(model: Model, rows: list[tuple[Path, int, dict]], t: np.ndarray, series: list[np.ndarray]) -> np.ndarray:
+    """Generalized forces (m, n_dof) of the states, with the wrench ``rows`` of a directory's
+    contacts and loads (:func:`_wrench_rows`)."""
+    slots, loads = _load_slots(model, rows, t)
     fn = _torque_function(model, slots).map(len(t))
     # mapped over the samples: each input's columns one sample after the other
     stacked = loads.transpose(2, 0, 1).reshape(9, -1)
@@ -106,7 +107,7 @@ def joint_torques(model: Model, directory: Path) -> tuple[np.ndarray, np.ndarray
     """time (m,) and generalized forces (m, n_dof) for the motion stored in ``directory``, with
     the ground's reactions of its ``contacts.csv`` and the other loads of its ``loads.csv``."""
     t, series = _states(model, directory)
-    return t, _torques(model, directory, t, series)
+    return t, _torques(model, _wrench_rows(Path(directory)), t, series)
 
 
 def _balance(model: Model, rows: list[tuple[Path, int, dict]], t: np.ndarray, series: list[np.ndarray]) -> np.ndarray:
@@ -127,21 +128,17 @@ def write_dynamics(model: Model, directory: Path) -> list[Path]:
     balance (:mod:`predyn.results.balance`)."""
     directory = Path(directory)
     t, series = _states(model, directory)
-    net = _torques(model, directory, t, series)
-    balance = _balance(model, _wrench_rows(directory), t, series)
+    rows = _wrench_rows(directory)
+    net = _torques(model, rows, t, series)
+    passive = passive_torques(model, series[0], series[1]) if has_passive(model) else None
     names = ["time", *model.dof_names]
-    tables = {}
     passive_file = directory / PASSIVE_FILE
-    tau = net
-    if has_passive(model):
-        passive = passive_torques(model, series[0], series[1])
-        tables[passive_file] = table_text(names, np.column_stack([t, passive]))
-        tau = net - passive
-    tables[directory / "torques.csv"] = table_text(names, np.column_stack([t, tau]))
+    tables = {} if passive is None else {passive_file: table_text(names, np.column_stack([t, passive]))}
+    tables[directory / "torques.csv"] = table_text(names, np.column_stack([t, net if passive is None else net - passive]))
     tables[directory / POWER_FILE] = table_text(["time", *(model.dofs[i].name for i in power_dofs(model))],
                                                 np.column_stack([t, joint_powers(model, series[1], net)]))
-    tables[directory / BALANCE_FILE] = table_text(BALANCE_COLUMNS, balance)
-    if not has_passive(model):
+    tables[directory / BALANCE_FILE] = table_text(BALANCE_COLUMNS, _balance(model, rows, t, series))
+    if passive is None:
         passive_file.unlink(missing_ok=True)
     for path, text in tables.items():
         write_atomic(path, text)
