@@ -29,6 +29,13 @@ def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
     return [h.strip() for h in rows[0]], rows[1:]
 
 
+def _check_fields(path: Path, header: list[str], rows: list[list[str]]) -> None:
+    """InputError at the first data row whose number of fields is not the header's."""
+    for k, r in enumerate(rows):
+        if len(r) != len(header):
+            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
+
+
 def _floats(path: Path, column: str, values: list[str], line0: int = 2, nan_ok: bool = False) -> np.ndarray:
     out = np.empty(len(values))
     for k, v in enumerate(values):
@@ -49,9 +56,7 @@ def read_columns(path: Path, columns: Sequence[str]) -> np.ndarray:
         raise InputError(str(path), "header", f"expected {','.join(columns)}")
     if not rows:
         raise InputError(str(path), "", "no data rows")
-    for k, r in enumerate(rows):
-        if len(r) != len(header):
-            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
+    _check_fields(path, header, rows)
     return np.column_stack([_floats(path, name, [r[i] for r in rows], nan_ok=True) for i, name in enumerate(header)])
 
 
@@ -69,9 +74,7 @@ def read_dof_table(path: Path, dof_names: Sequence[str]) -> tuple[np.ndarray, np
         print(f"predyn: note: {path}: ignoring columns not in the model: {', '.join(extra)}", file=sys.stderr)
     if not rows:
         raise InputError(str(path), "", "no data rows")
-    for k, r in enumerate(rows):
-        if len(r) != len(header):
-            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
+    _check_fields(path, header, rows)
     cols = {name: _floats(path, name, [r[i] for r in rows]) for i, name in enumerate(header) if name in wanted}
     return cols["time"], np.column_stack([cols[n] for n in dof_names])
 
@@ -83,10 +86,9 @@ def _read_wrench_rows(path: Path, columns: Sequence[str], words: Sequence[str]) 
     if missing:
         raise InputError(str(path), "header", f"missing column {missing[0]!r}; expected {', '.join(columns)}")
     at = {c: header.index(c) for c in columns}
+    _check_fields(path, header, rows)
     out = []
     for k, r in enumerate(rows):
-        if len(r) != len(header):
-            raise InputError(str(path), f"line {k + 2}", f"has {len(r)} fields, the header has {len(header)}")
         row = {c: r[at[c]].strip() for c in words}
         for c in columns:
             if c not in row:
