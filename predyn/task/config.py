@@ -51,7 +51,8 @@ TERM_DEFAULTS: dict[str, dict[str, Any]] = {
     "stance_contact": {"tolerance": 0.0005},  # m a held foot may move at the nodes between exact holds
     "initial_placement": {},
     "foot_strike": {},
-    "strike_knee_flexion": {"min_deg": 60.0},  # deg: the striking knee at least this flexed (not in the seed)
+    "strike_knee_flexion": {"min_deg": 60.0},  # deg: the striking knee at least this flexed (not in the seed;
+    # Bovi et al.'s 65.7 ± 5.7° less one SD, docs/formulation.md)
     # deg: the shoulders and elbows within a walking corridor (people's arms swing within a few tens of
     # degrees); without it the least-effort stride raised both arms overhead (abduction 152–180°), and
     # with the shoulders alone it folded the forearms up to the shoulders (elbows 149°): docs/loads.md
