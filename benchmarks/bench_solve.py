@@ -9,7 +9,9 @@ every run's numbers. Each run's dynamic solve is split as ``summary.json``'s
 
 ``--against DIR``: a checkout of another version (e.g. ``git worktree add ../wt-026 v0.2.6``),
 run alternating with this one (old, new, old, new …), each on its own shipped copy of the
-config's file name; the medians' ratio new / old is printed last.
+config's file name (``--their-config PATH``: another file of that checkout, e.g. 0.2.6's
+``examples/stair_climb.toml``, the seed's case, beside this one's ``examples/seed_joints.toml``);
+the medians' ratio new / old is printed last.
 """
 
 from __future__ import annotations
@@ -38,12 +40,17 @@ def main() -> None:
     ap.add_argument("config", nargs="?", default=str(ROOT / "examples" / "stair_climb.toml"))
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--against", type=Path, help="a checkout of another predyn version, run alternating with this one")
+    ap.add_argument("--their-config", type=Path, metavar="PATH",
+                    help="with --against: the task file that checkout solves, relative to it (default: this config's copy)")
     args = ap.parse_args()
     config = Path(args.config).resolve()
     checkouts = {"this": (ROOT, config)}  # label → (checkout, its config)
     if args.against is not None:
         old = args.against.resolve()
-        checkouts = {"other": (old, their_copy(old, config, ROOT)), **checkouts}
+        theirs = their_copy(old, config, ROOT) if args.their_config is None else old / args.their_config
+        if not theirs.is_file():
+            sys.exit(f"--their-config: no file {theirs}")
+        checkouts = {"other": (old, theirs), **checkouts}
     runs: dict[str, list[dict]] = {label: [] for label in checkouts}
     for k in range(1, args.repeats + 1):
         for label, (checkout, its_config) in checkouts.items():
