@@ -17,7 +17,7 @@ from predyn.optim.transcription import Transcription
 from predyn.study import kinematic_first_guess
 from predyn.task.config import read_task
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 
 
 def test_the_low_risers_first_guess_keeps_every_kinematic_term_on_the_dense_grid():

@@ -24,7 +24,7 @@ from predyn.optim.root import N_GLOBAL
 from predyn.optim.transcription import Transcription
 from predyn.task.config import Discretization, read_task
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 SMALL = Discretization(control_points=10, nodes=11, check_factor=4, double_support_nodes=0, refine=0)
 
 

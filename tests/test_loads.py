@@ -171,7 +171,7 @@ def test_bad_force_table_is_refused(tmp_path, capsys, table, words):
 
     (tmp_path / "pull.csv").write_text(table)
     task = tmp_path / "task.toml"
-    task.write_text((EXAMPLES / "stair_climb.toml").read_text()
+    task.write_text((EXAMPLES / "seed_joints.toml").read_text()
                     + '\n[[loads.force]]\nsegment = "hand_r"\ntable = "pull.csv"\n')
     out = tmp_path / "run"
     assert main(["solve", str(task), "--out", str(out), "--quiet"]) == 2

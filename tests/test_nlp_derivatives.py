@@ -17,7 +17,7 @@ from predyn.optim.transcription import Transcription
 from predyn.study import task_model
 from predyn.task.config import Discretization, read_task
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 H = 1e-6
 
 

@@ -16,7 +16,7 @@ from predyn.optim.solvers import live_line
 from predyn.optim.transcription import Transcription
 from predyn.task.config import Discretization, Objective, read_task
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 
 
 def transcription(weight: float, effort: str = "torque") -> Transcription:

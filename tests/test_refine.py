@@ -20,7 +20,7 @@ from predyn.optim.transcription import Transcription
 from predyn.study import carried_multipliers, refine
 from predyn.task.config import Discretization, StairTask, read_task
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 ADDED = 0.223  # s: the refinement node the tests add, in single support for any double support up to 0.44
 
 

@@ -13,7 +13,7 @@ from predyn.optim.bspline import MIN_SPANS_BEFORE_PIN, basis, breakpoints, pinne
 from predyn.optim.plan import StepPlan
 from predyn.task.config import read_task
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 
 
 def _plan() -> StepPlan:

@@ -320,7 +320,7 @@ def test_sqpmethod_solves_the_stair_problem_and_reports_its_own_status(tmp_path)
     out = tmp_path / "run"
     sqp = [*REDUCED, "solver.name=sqpmethod", "solver.max_iterations=3", "solver.hessian=limited-memory"]
     with contextlib.redirect_stderr(io.StringIO()):
-        code = main(["solve", str(EXAMPLES / "stair_climb.toml"), "--out", str(out), "--quiet", *set_args(sqp)])
+        code = main(["solve", str(EXAMPLES / "seed_joints.toml"), "--out", str(out), "--quiet", *set_args(sqp)])
     summary = json.loads((out / "summary.json").read_text())
     assert code == 1 and (out / "FAILED").exists()
     assert summary["solver"] == "sqpmethod" and summary["status"] == "failed"

@@ -18,7 +18,7 @@ from predyn.optim.transcription import Transcription
 from predyn.task.config import read_task
 from predyn.tables import read_dof_table
 
-CONFIG = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+CONFIG = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 SMALL = ["discretization.control_points=8", "discretization.nodes=11", "discretization.double_support_nodes=2",
          "solver.start_iterations=0", "solver.max_iterations=5", "discretization.refine=0"]
 

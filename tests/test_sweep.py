@@ -23,7 +23,7 @@ from predyn.sweep.spec import read_sweep
 from predyn.sweep.warm import nearest, spans
 
 ROOT = Path(__file__).resolve().parents[1]
-TASK = ROOT / "examples" / "stair_climb.toml"
+TASK = ROOT / "examples" / "seed_joints.toml"
 TINY = {"discretization.control_points": 6, "discretization.nodes": 7, "discretization.double_support_nodes": 2,
         "discretization.refine": 0, "solver.max_iterations": 5, "solver.start_iterations": 3}
 PREDYN = [sys.executable, "-m", "predyn.cli"]

@@ -17,18 +17,18 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_seed_example_reads_with_the_seed_values():
-    task = read_task(EXAMPLES / "stair_climb.toml")
+    task = read_task(EXAMPLES / "seed_joints.toml")
     assert (task.stairs.step_length, task.stairs.step_height, task.motion.step_time) == (0.254, 0.165, 0.5)
     assert task.solver.name == "ipopt"
     assert set(task.all_terms) - set(task.terms) == {"strike_knee_flexion"}  # every seed term on; ours off
 
 
 def test_a_task_file_with_only_the_required_keys_is_the_seed_example(tmp_path):
-    """Left-out values take the shipped example's settings (those every measured variant
-    converged with), so a minimal file solves the same problem the same way."""
+    """Left-out values take the seed's formulation as shipped in seed_joints.toml (the settings
+    every measured variant converged with), so a minimal file solves the same problem the same way."""
     minimal = tmp_path / "minimal.toml"
     minimal.write_text("[stairs]\nstep_length = 0.254\nstep_height = 0.165\n\n[motion]\nstep_time = 0.5\n")
-    mine, seed = read_task(minimal), read_task(EXAMPLES / "stair_climb.toml")
+    mine, seed = read_task(minimal), read_task(EXAMPLES / "seed_joints.toml")
     assert (mine.stairs, mine.motion, mine.discretization, mine.objective) == (
         seed.stairs, seed.motion, seed.discretization, seed.objective)
     assert mine.all_terms == seed.all_terms and mine.terms == seed.terms
@@ -44,18 +44,25 @@ def test_no_stair_avoidance_example_switches_only_that_term_off():
 
 
 
-def test_human_joints_example_changes_only_the_joints_and_the_effort():
-    """examples/human_joints.toml is the default example with human joints: passive moments,
-    strength surfaces as the torque limits, the effort over strength; and its own limited-memory
-    start (50 iterations: from the default's 30 it reaches a costlier optimum)."""
-    task, default = read_task(EXAMPLES / "human_joints.toml"), read_task(EXAMPLES / "stair_climb.toml")
-    assert task.objective == dataclasses.replace(default.objective, effort="torque_over_strength")
-    assert task.passive_moments and not default.passive_moments
+def test_default_example_is_the_seed_case_with_human_joints_under_the_constant_limits():
+    """examples/stair_climb.toml, the default, is seed_joints.toml with passive moments and the
+    effort over strength, its torques bounded by the seed's constant limits; its own limited-memory
+    start (50 iterations: from 30 human joints reach a costlier optimum). human_joints.toml is the
+    default with the strength surfaces as the bound."""
+    default, seed = read_task(EXAMPLES / "stair_climb.toml"), read_task(EXAMPLES / "seed_joints.toml")
+    assert default.objective == dataclasses.replace(seed.objective, effort="torque_over_strength")
+    assert default.passive_moments and not seed.passive_moments
+    assert default.terms == seed.terms and default.terms["torque_limits"]["strength"] == "constant"
+    assert (default.stairs, default.motion, default.discretization, default.model_file) == (
+        seed.stairs, seed.motion, seed.discretization, seed.model_file)
+    assert default.solver == dataclasses.replace(seed.solver, start_iterations=50) != seed.solver
+    human = read_task(EXAMPLES / "human_joints.toml")
     limits = dict(default.terms["torque_limits"], strength="surface")
-    assert task.terms == {**default.terms, "torque_limits": limits}
-    assert (task.stairs, task.motion, task.discretization, task.model_file) == (
-        default.stairs, default.motion, default.discretization, default.model_file)
-    assert task.solver == dataclasses.replace(default.solver, start_iterations=50) != default.solver
+    assert human.terms == {**default.terms, "torque_limits": limits}
+    assert (human.objective, human.solver, human.passive_moments, human.stairs, human.motion, human.discretization) == (
+        default.objective, default.solver, default.passive_moments, default.stairs, default.motion,
+        default.discretization)
+
 
 
 def test_human_like_example_changes_only_the_pelvis_roll():
@@ -85,7 +92,7 @@ BAD = [
      "must be above min_normal_force (0.3), got 0.25"),
     ("max_normal_force = 1.3", "max_normal_force = nan", "terms.zmp.max_normal_force",
      "expected a finite number or inf, got nan"),
-    ("start_iterations = 30", "start_iterations = -1", "solver.start_iterations", "must be at least 0, got -1"),
+    ("start_iterations = 50", "start_iterations = -1", "solver.start_iterations", "must be at least 0, got -1"),
     ("step_time = 0.5", "step_time = -1", "motion.step_time", "must be positive"),
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
     ('name = "ipopt"', 'name = "ipopt"\nstart_from = "ipopt"', "solver.start_from", "not for IPOPT itself"),
@@ -107,13 +114,13 @@ BAD = [
      "needs force"),
     ("[discretization]", '[[loads.force]]\nsegment = "hand_r"\ntable = "none.csv"\n\n[discretization]',
      "loads.force #1.table", "cannot read the force table"),
-    ("[terms.zmp]", "[terms.torque_limits]\nnode_stride = 0\n\n[terms.zmp]", "terms.torque_limits.node_stride",
+    ('strength = "constant"', 'strength = "constant"\nnode_stride = 0', "terms.torque_limits.node_stride",
      "must be at least 1, got 0"),
-    ("[terms.zmp]", "[terms.torque_limits]\nnode_stride = 1.5\n\n[terms.zmp]", "terms.torque_limits.node_stride",
+    ('strength = "constant"', 'strength = "constant"\nnode_stride = 1.5', "terms.torque_limits.node_stride",
      "expected an integer"),
     ('file = ""', 'file = "nobody.toml"', "model.file", "no such file"),
-    ('file = ""', 'file = ""\npassive_moments = "no"', "model.passive_moments", "expected true or false"),
-    ("[terms.zmp]", '[terms.torque_limits]\nstrength = "muscle"\n\n[terms.zmp]', "terms.torque_limits.strength",
+    ('passive_moments = true', 'passive_moments = "no"', "model.passive_moments", "expected true or false"),
+    ('strength = "constant"', 'strength = "muscle"', "terms.torque_limits.strength",
      "'surface', 'constant'"),
     # IPOPT is asked at once, before the first guess: the option and what IPOPT allows are named
     ("tolerance = 1e-4", 'tolerance = 1e-4\noptions = { mu_strategy = "fancy" }', "solver.options.mu_strategy",
@@ -160,7 +167,7 @@ def test_set_changes_only_the_values_it_names():
     assert changed.raw["stairs"]["step_height"] == 0.2 and seed.raw["stairs"]["step_height"] == 0.165  # a copy
     assert changed.overrides[0] == "stairs.step_height=0.2" and seed.overrides == ()
     no_avoidance = read_task(EXAMPLES / "no_stair_avoidance.toml")
-    assert read_task(EXAMPLES / "stair_climb.toml", ["terms.stair_avoidance.enabled=false"]).terms == no_avoidance.terms
+    assert read_task(EXAMPLES / "seed_joints.toml", ["terms.stair_avoidance.enabled=false"]).terms == no_avoidance.terms
     assert seed.terms["zmp"]["max_normal_force"] == 1.3  # bounded by default; inf: no bound
     assert read_task(EXAMPLES / "stair_climb.toml", ["terms.zmp.max_normal_force=inf"]).terms["zmp"]["max_normal_force"] == np.inf
 

@@ -24,7 +24,7 @@ from predyn.study import kinematic_first_guess
 from predyn.task.config import Discretization, read_task
 from predyn.task.stairs import standing_q
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "stair_climb.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "seed_joints.toml"
 
 
 @pytest.fixture(scope="module")

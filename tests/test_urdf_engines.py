@@ -147,7 +147,7 @@ def test_drake_loads_the_file_with_every_joint_and_frame(model, urdf, rng):
 @pytest.fixture(scope="module")
 def mjcf(model, tmp_path_factory):
     out = tmp_path_factory.mktemp("mjcf") / "human.xml"
-    assert main(["model", "mjcf", "--task", str(EXAMPLES / "stair_climb.toml"), "-o", str(out)]) == 0
+    assert main(["model", "mjcf", "--task", str(EXAMPLES / "seed_joints.toml"), "-o", str(out)]) == 0
     said, previous = [], mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(said.append)  # else MuJoCo appends them to ./MUJOCO_LOG.TXT
     try:
@@ -183,7 +183,7 @@ def test_mjcf_inverse_dynamics_agrees_with_predyn_without_any_bound(model, mjcf,
 
 def test_mjcf_stairs_are_the_tasks(mjcf):
     mm, _ = mjcf
-    task = geometry(read_task(EXAMPLES / "stair_climb.toml"))
+    task = geometry(read_task(EXAMPLES / "seed_joints.toml"))
     for i, edge in enumerate(task.nosing_x):
         box = mm.geom(f"tread_{i}")
         assert box.pos[2] + box.size[2] == pytest.approx(task.tread_height(i))  # its top is tread i

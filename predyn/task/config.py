@@ -190,7 +190,7 @@ def _terms(table: Table) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str,
 def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
     """Load and check a task file, with ``overrides`` (``TABLE.KEY=VALUE``, the command
     line's ``--set``) applied first; raises InputError on the first problem. A value a file
-    leaves out takes the shipped seed example's (``examples/stair_climb.toml``), the
+    leaves out takes the seed's formulation (``examples/seed_joints.toml``), the
     settings every measured variant converged with (README, "What if?")."""
     source = str(path) + (f" (with --set {' '.join(overrides)})" if overrides else "")
     data = with_overrides(load_toml(Path(path)), overrides, source)
