@@ -46,9 +46,9 @@ def test_no_stair_avoidance_example_switches_only_that_term_off():
 
 def test_default_example_is_the_seed_case_with_human_joints_under_the_constant_limits():
     """examples/stair_climb.toml, the default, is seed_joints.toml with passive moments and the
-    effort over strength, its torques bounded by the seed's constant limits; its own limited-memory
-    start (50 iterations: from 30 human joints reach a costlier optimum). human_joints.toml is the
-    default with the strength surfaces as the bound."""
+    effort over strength, its torques bounded by the seed's constant limits, and human_joints.toml's
+    limited-memory start (50 iterations). human_joints.toml is the default with the strength
+    surfaces as the bound."""
     default, seed = read_task(EXAMPLES / "stair_climb.toml"), read_task(EXAMPLES / "seed_joints.toml")
     assert default.objective == dataclasses.replace(seed.objective, effort="torque_over_strength")
     assert default.passive_moments and not seed.passive_moments
