@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from checkouts import run_in, their_copy  # noqa: E402
+from checkouts import run_in, their_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,10 +47,7 @@ def main() -> None:
     checkouts = {"this": (ROOT, config)}  # label → (checkout, its config)
     if args.against is not None:
         old = args.against.resolve()
-        theirs = their_copy(old, config, ROOT) if args.their_config is None else old / args.their_config
-        if not theirs.is_file():
-            sys.exit(f"--their-config: no file {theirs}")
-        checkouts = {"other": (old, theirs), **checkouts}
+        checkouts = {"other": (old, their_config(old, config, ROOT, args.their_config)), **checkouts}
     runs: dict[str, list[dict]] = {label: [] for label in checkouts}
     for k in range(1, args.repeats + 1):
         for label, (checkout, its_config) in checkouts.items():

@@ -14,8 +14,10 @@ so compare changes on these). ``--start RUN_DIR`` starts every variant from that
 (``predyn solve --start``), e.g. the default case's, instead of the built-in first guess.
 Each variant is solved in a fresh process. ``--against DIR``: a checkout of another version
 (e.g. ``git worktree add ../wt-060 v0.6.0``) solves each variant too, alternating with this one
-(other, this, other, this …, each on its own ``examples/stair_climb.toml``); the medians and
-sums of both and their ratios this / other are printed last.
+(other, this, other, this …, each on its own ``examples/stair_climb.toml``, or the other on
+``--their-config PATH``, a task file of that checkout, so that two versions solve one problem across
+a change of the default); the medians and sums of both (dynamic solve and wall) and their ratios
+this / other are printed last.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from predyn.optim.option_check import check_solver_options
 from predyn.task.config import read_task
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from checkouts import run_in, their_copy  # noqa: E402
+from checkouts import run_in, their_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "examples" / "stair_climb.toml"
@@ -88,7 +90,12 @@ def main() -> None:
     ap.add_argument("--start", metavar="RUN_DIR", type=Path,
                     help="start every variant from this earlier run's motion (predyn solve --start)")
     ap.add_argument("--against", type=Path, help="a checkout of another predyn version, run alternating with this one")
+    ap.add_argument("--their-config", type=Path, metavar="PATH",
+                    help="with --against: the task file the variants change in that checkout, relative to it "
+                         "(default: its examples/stair_climb.toml)")
     args = ap.parse_args()
+    if args.their_config is not None and args.against is None:
+        ap.error("--their-config needs --against")
     names = args.names or list(VARIANTS)[:None if args.wide else FIRST]
     if args.list:
         print("\n".join(VARIANTS))
@@ -106,7 +113,7 @@ def main() -> None:
     checkouts = {"this": (ROOT, DEFAULT)}  # label → (checkout, its default task file)
     if args.against is not None:
         old = args.against.resolve()
-        checkouts = {"other": (old, their_copy(old, DEFAULT, ROOT)), **checkouts}
+        checkouts = {"other": (old, their_config(old, DEFAULT, ROOT, args.their_config)), **checkouts}
     done: dict[str, list[dict]] = {label: [] for label in checkouts}
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
@@ -116,16 +123,18 @@ def main() -> None:
                 done[label].append(run)
                 print(describe(f"{name} ({label})" if args.against else name, run, 34 if args.against else 26),
                       flush=True)
-    medians = {}
+    totals: dict[str, dict[str, tuple[float, float]]] = {}  # label → "dynamic" or "wall" → (median, sum) in s
     for label, runs in done.items():
-        times = [r["dynamic"] for r in runs]
         passed = sum(r["status"] == "optimal" and r["check_ok"] for r in runs)
-        medians[label] = statistics.median(times), sum(times)
-        print(f"{label + ': ' if args.against else ''}{passed} of {len(times)} converge and pass; dynamic solve: "
-              f"median {medians[label][0]:.1f} s, sum {medians[label][1]:.1f} s")
-    if "other" in medians:
-        (m_new, s_new), (m_old, s_old) = medians["this"], medians["other"]
-        print(f"ratio this / other: median {m_new / m_old:.3f}, sum {s_new / s_old:.3f}")
+        totals[label] = {part: (statistics.median(r[part] for r in runs), sum(r[part] for r in runs))
+                         for part in ("dynamic", "wall")}
+        print(f"{label + ': ' if args.against else ''}{passed} of {len(runs)} converge and pass; "
+              + "; ".join(f"{'dynamic solve' if part == 'dynamic' else part}: median {m:.1f} s, sum {t:.1f} s"
+                          for part, (m, t) in totals[label].items()))
+    if "other" in totals:
+        print("ratio this / other: " + "; ".join(
+            f"{part} median {totals['this'][part][0] / totals['other'][part][0]:.3f}, "
+            f"sum {totals['this'][part][1] / totals['other'][part][1]:.3f}" for part in ("dynamic", "wall")))
 
 
 def describe(name: str, run: dict, width: int = 26) -> str:

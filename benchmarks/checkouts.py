@@ -57,9 +57,15 @@ def run_in(checkout: Path, config: Path, overrides: list[str] = (), summary: boo
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def their_copy(checkout: Path, config: Path, root: Path) -> Path:
-    """``config`` (a file inside ``root``, this checkout) at the same place in ``checkout``;
+def their_config(checkout: Path, config: Path, root: Path, given: Path | None = None) -> Path:
+    """The task file ``checkout`` solves beside this checkout's (``root``'s) ``config``: ``given``
+    (``--their-config``, relative to ``checkout``), else ``config``'s copy at the same place;
     SystemExit when it is not there."""
+    if given is not None:
+        theirs = checkout / given
+        if not theirs.is_file():
+            sys.exit(f"--their-config: no file {theirs}")
+        return theirs
     theirs = checkout / config.relative_to(root) if config.is_relative_to(root) else None
     if theirs is None or not theirs.is_file():
         sys.exit(f"--against needs the config inside this checkout, with a copy at the same place in {checkout}")
