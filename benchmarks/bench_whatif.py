@@ -7,9 +7,10 @@ ten variants, ≈ 1 h on 2 cores with 0.2.0's body, two of them stopped by the 9
 ``examples/stair_climb.toml`` itself or with one value changed as ``predyn solve --set`` changes
 it (or another body from ``predyn model new``), solved as ``predyn solve`` does it. One line per variant: the
 solver's status, the dense check, each round's iterations (the solve, then refinement),
-the dynamic solve time, the effort ∫ Σ τ² dt (N²·m²·s, whichever effort the task minimizes), the knee's flexion at its strike and its peak stance
+the dynamic solve and wall times, the effort ∫ Σ τ² dt (N²·m²·s, whichever effort the task minimizes) and,
+where the task minimizes another, its objective (``summary.json``'s), the knee's flexion at its strike and its peak stance
 extensor moment (``summary.json``'s gait block), and the violated terms; then how many converge and pass, and the median and the sum
-of the dynamic solve times (single cases move ±20–40 % with any change of IPOPT's path,
+of the dynamic solve and wall times (single cases move ±20–40 % with any change of IPOPT's path,
 so compare changes on these). ``--start RUN_DIR`` starts every variant from that earlier run
 (``predyn solve --start``), e.g. the default case's, instead of the built-in first guess.
 Each variant is solved in a fresh process. ``--against DIR``: a checkout of another version
@@ -145,9 +146,12 @@ def describe(name: str, run: dict, width: int = 26) -> str:
     extensor = gait.get("peak_moment_N_m_per_kg", {}).get("knee_extensor_stance", float("nan"))
     rounds = " + ".join(str(i) for i in run["rounds"]) or str(run["iterations"])
     effort = run["torque_effort"] if run["torque_effort"] is not None else float("nan")
+    unit = run.get("objective_unit") or "N^2"  # older versions' runs lack it
+    objective = ("" if run.get("objective") is None or unit.startswith("N^2")  # the effort is the objective
+                 else f"objective {run['objective']:.5g} {unit.split()[0]}  ")
     return (f"{name:{width}s} {run['solver_status']:28s} check {'passes' if run['check_ok'] else 'FAILS '}  "
             f"its {rounds:24s} dynamic {run['dynamic']:6.1f} s  wall {run['wall']:6.1f} s  "
-            f"effort {effort:8.1f}  knee at strike {knee:5.1f}°  stance knee extensor {extensor:4.2f} N·m/kg  "
+            f"effort {effort:8.1f}  {objective}knee at strike {knee:5.1f}°  stance knee extensor {extensor:4.2f} N·m/kg  "
             f"{'; '.join(run['failing'])}")
 
 

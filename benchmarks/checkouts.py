@@ -38,7 +38,8 @@ print(json.dumps({"wall": wall, "iterations": result.report.iterations, "status"
                   "first_guess": result.first_guess.seconds, "dynamic": result.report.seconds,
                   "parts": getattr(result.report, "timing", {}), "failing": failing,
                   "rounds": [r.get("iterations") for r in summary.get("rounds", [])],
-                  "torque_effort": summary.get("torque_effort", {}).get("value"), "gait": summary.get("gait")}))
+                  "torque_effort": summary.get("torque_effort", {}).get("value"), "gait": summary.get("gait"),
+                  "objective": summary.get("objective"), "objective_unit": summary.get("objective_unit")}))
 """
 
 
@@ -47,7 +48,7 @@ def run_in(checkout: Path, config: Path, overrides: list[str] = (), summary: boo
     """One study of ``config`` (with ``--set`` ``overrides``; from the run directory ``start`` as
     ``predyn solve --start`` does) by the predyn of ``checkout``, in a fresh process: the JSON of
     :data:`ONE_STUDY` (wall and solve times in s); with ``summary`` also the rounds, the effort
-    and the gait block of the run's summary.json (not timed)."""
+    the objective and the gait block of the run's summary.json (not timed)."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
     done = subprocess.run([sys.executable, "-c", ONE_STUDY, "summary" if summary else "bare",
                            "-" if start is None else str(start.resolve()), str(config), *overrides], env=env,
