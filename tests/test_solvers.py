@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -110,6 +111,55 @@ def _with_derivatives() -> Problem:
     }
     return Problem({"x": x, "f": f, "g": g}, np.array([2.0, 0.0]), np.array([1.2, -10.0]), np.full(2, 10.0),
                    np.array([-np.inf]), np.array([3.5]), derivatives)
+
+
+def _rosenbrock_chain(n: int = 12) -> Problem:
+    """A nonconvex chain with its derivatives as nlpsol options: its exact Hessian is indefinite
+    at the start, so IPOPT's inertia correction shifts it in the first iterations."""
+    x = ca.MX.sym("x", n)
+    f = sum((1 - x[i]) ** 2 + 10 * (x[i + 1] - x[i] ** 2) ** 2 for i in range(n - 1))
+    g = ca.vertcat(*[x[i] ** 2 + x[i + 1] ** 2 for i in range(n - 1)])
+    p, lam_f, lam_g = ca.MX.sym("p", 0), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n - 1)
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g],
+                                [ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }
+    x0 = np.array([-1.2 if i % 2 == 0 else 1.0 for i in range(n)])
+    return Problem({"x": x, "f": f, "g": g}, x0, np.full(n, -5.0), np.full(n, 5.0), np.zeros(n - 1),
+                   np.full(n - 1, 3.0), derivatives)
+
+
+def _shifts(log: Path) -> list[str]:
+    """IPOPT's lg(rg) column, one entry an iteration ("-": no Hessian shift)."""
+    rows = [line.split() for line in log.read_text().splitlines()]
+    return [r[6] for r in rows if len(r) >= 10 and r[0].rstrip("r").isdigit()]
+
+
+def test_exact_ipopt_solves_carry_an_idle_variable_so_each_iteration_starts_from_the_last_shift(tmp_path):
+    """The same optimum and the caller's variables only; in IPOPT's log every iteration after the
+    degeneracy test's three is shifted (none tries δ_w = 0 first), where the plain solve has
+    iterations without a shift."""
+    problem = _rosenbrock_chain()
+    logs = {name: tmp_path / f"{name}.log" for name in ("idle", "plain")}
+    opts = {name: _options(options={"output_file": str(log), "file_print_level": 5}) for name, log in logs.items()}
+    idle = solve_casadi(problem, opts["idle"])
+    plain = solvers._solve_given(problem, opts["plain"], None)
+    assert idle.converged and plain.converged
+    assert idle.x.shape == plain.x.shape == (12,) and idle.multipliers[1].shape == (12,)
+    np.testing.assert_allclose(idle.x, plain.x, atol=1e-6)
+    shifted, unshifted = _shifts(logs["idle"]), _shifts(logs["plain"])
+    assert len(shifted) == idle.iterations + 1 and "-" not in shifted[4:]
+    assert unshifted.count("-") > 3
+    padded = solvers.with_idle_variable(problem)
+    x = np.append(problem.x0, 7.0)  # the idle variable enters nothing
+    f, grad = padded.derivatives["grad_f"](x, [])
+    _, jac = padded.derivatives["jac_g"](x, [])
+    hess = padded.derivatives["hess_lag"](x, [], 1.0, np.ones(11))
+    assert float(f) == pytest.approx(float(problem.derivatives["grad_f"](problem.x0, [])[0]))
+    assert float(grad[-1]) == 0 and jac[:, -1].nnz() == 0 and hess[:, -1].nnz() == 0 and hess[-1, :].nnz() == 0
 
 
 def test_sqpmethod_takes_the_derivatives_ipopt_takes():

@@ -240,8 +240,56 @@ def _derivative_options(name: str, derivatives: dict[str, ca.Function]) -> dict[
     return {"jac_fg": jac_fg, "hess_lag": whole}
 
 
+def with_idle_variable(problem: Problem) -> Problem:
+    """The problem with one more variable, last, free and in no function: (n + 1,) x.
+
+    IPOPT's inertia correction factorizes its KKT matrix with no Hessian shift δ_w first at
+    every iteration, and only after that fails (the exact Hessian of this nonconvex problem
+    nearly always has the wrong inertia) a shift from the last one; a variable in no function
+    and without bounds makes that first matrix singular, so after three iterations IPOPT's
+    degeneracy test calls the Hessian degenerate and from then on starts each iteration from
+    the last iteration's shift / 3 (Wächter & Biegler 2006, §3.1; IPOPT's
+    ``PDPerturbationHandler``): one factorization an iteration saved where δ_w = 0 would fail.
+    The idle variable's step is 0 (its rows of the KKT system are δ_w Δx = 0)."""
+    n = problem.x0.size
+    x = ca.MX.sym("x", n + 1)
+    head = x[:n]
+    outs = [problem.nlp["f"]] + ([problem.nlp["g"]] if "g" in problem.nlp else [])
+    values = ca.Function("nlp", [problem.nlp["x"]], outs)(head)
+    nlp = {"x": x, "f": values[0], **({"g": values[1]} if "g" in problem.nlp else {})}
+    derivatives = None
+    if problem.derivatives is not None:
+        d = problem.derivatives
+        p = ca.MX.sym("p", d["grad_f"].sparsity_in(1))
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", d["hess_lag"].sparsity_in(3))
+        f, grad = d["grad_f"](head, p)
+        g, jac = d["jac_g"](head, p)
+        hess = d["hess_lag"](head, p, lam_f, lam_g)
+        derivatives = {
+            "grad_f": ca.Function("grad_f", [x, p], [f, ca.vertcat(grad, 0)], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("jac_g", [x, p], [g, ca.horzcat(jac, ca.MX(jac.size1(), 1))], ["x", "p"],
+                                 ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.diagcat(hess, ca.MX(1, 1))],
+                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        }
+    return Problem(nlp, np.append(problem.x0, 0.0), np.append(problem.lbx, -np.inf), np.append(problem.ubx, np.inf),
+                   problem.lbg, problem.ubg, derivatives, keep_alive=(problem.derivatives, problem.keep_alive))
+
+
 def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
+    if options.name == "ipopt" and options.hessian == "exact":
+        idle = with_idle_variable(problem)
+        lam = None if multipliers is None else (multipliers[0], np.append(multipliers[1], 0.0))
+        report = _solve_given(idle, options, progress, lam, counted)
+        n = problem.x0.size
+        return finite_report(replace(report, x=report.x[:n], multipliers=None if report.multipliers is None else
+                                     (report.multipliers[0], report.multipliers[1][:n])), problem)
+    return _solve_given(problem, options, progress, multipliers, counted)
+
+
+def _solve_given(problem: Problem, options: SolverOptions, progress: Progress | None,
+                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
     opts = casadi_options(options)
     if problem.derivatives is not None:
         opts.update(_derivative_options(options.name, problem.derivatives))
