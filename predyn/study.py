@@ -106,7 +106,8 @@ def kinematic_first_guess(model: Model, task: StairTask) -> SolverReport:
     disc = task.discretization
     finer = replace(task, discretization=replace(disc, nodes=FIRST_GUESS_REFINEMENT * (disc.nodes - 1) + 1))
     tr = Transcription(model, finer, dynamic=False, reference=rough)
-    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, start_iterations=0)
+    options = SolverOptions("ipopt", 500, 1e-6, "exact", task.solver.max_time_s, start_iterations=0,
+                            inertia_start=task.solver.inertia_start)
     problem = _problem(tr, rough)
     pulled = solve_casadi(penalty_problem(problem), options)
     problem.x0 = pulled.x

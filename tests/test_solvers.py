@@ -138,20 +138,21 @@ def _shifts(log: Path) -> list[str]:
     return [r[6] for r in rows if len(r) >= 10 and r[0].rstrip("r").isdigit()]
 
 
-def test_exact_ipopt_solves_carry_an_idle_variable_so_each_iteration_starts_from_the_last_shift(tmp_path):
-    """The same optimum and the caller's variables only; in IPOPT's log every iteration after the
-    degeneracy test's three is shifted (none tries δ_w = 0 first), where the plain solve has
-    iterations without a shift."""
+def test_inertia_start_last_carries_an_idle_variable_so_each_iteration_starts_from_the_last_shift(tmp_path):
+    """``inertia_start = "last"``: the same optimum as IPOPT's own "zero" and the caller's variables
+    only; in IPOPT's log every iteration is shifted (none tries δ_w = 0 first), where IPOPT's own
+    start has iterations without a shift."""
     problem = _rosenbrock_chain()
-    logs = {name: tmp_path / f"{name}.log" for name in ("idle", "plain")}
-    opts = {name: _options(options={"output_file": str(log), "file_print_level": 5}) for name, log in logs.items()}
-    idle = solve_casadi(problem, opts["idle"])
-    plain = solvers._solve_given(problem, opts["plain"], None)
+    logs = {name: tmp_path / f"{name}.log" for name in ("last", "zero")}
+    opts = {name: _options(inertia_start=name, options={"output_file": str(log), "file_print_level": 5})
+            for name, log in logs.items()}
+    idle = solve_casadi(problem, opts["last"])
+    plain = solve_casadi(problem, opts["zero"])
     assert idle.converged and plain.converged
     assert idle.x.shape == plain.x.shape == (12,) and idle.multipliers[1].shape == (12,)
     np.testing.assert_allclose(idle.x, plain.x, atol=1e-6)
-    shifted, unshifted = _shifts(logs["idle"]), _shifts(logs["plain"])
-    assert len(shifted) == idle.iterations + 1 and "-" not in shifted[4:]
+    shifted, unshifted = _shifts(logs["last"]), _shifts(logs["zero"])
+    assert len(shifted) == idle.iterations + 1 and "-" not in shifted[1:]
     assert unshifted.count("-") > 3
     padded = solvers.with_idle_variable(problem)
     x = np.append(problem.x0, 7.0)  # the idle variable enters nothing

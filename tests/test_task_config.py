@@ -97,6 +97,7 @@ BAD = [
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
     ('name = "ipopt"', 'name = "ipopt"\nstart_from = "ipopt"', "solver.start_from", "not for IPOPT itself"),
     ('name = "ipopt"', 'name = "snopt"\nstart_from = "ipopt_then"', "solver.start_from", "'first_guess', 'ipopt'"),
+    ('name = "ipopt"', 'name = "ipopt"\ninertia_start = "first"', "solver.inertia_start", "'zero', 'last'"),
     ("step_length = 0.254       # m, tread\n", "", "stairs.step_length", "required key is missing"),
     ("[discretization]", "[terms.teleport]\nenabled = false\n\n[discretization]", "terms", "unknown term 'teleport'"),
     ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",

@@ -241,7 +241,8 @@ def _derivative_options(name: str, derivatives: dict[str, ca.Function]) -> dict[
 
 
 def with_idle_variable(problem: Problem) -> Problem:
-    """The problem with one more variable, last, free and in no function: (n + 1,) x.
+    """The problem with one more variable, last, free and in no function: (n + 1,) x; IPOPT solves
+    it when ``solver.inertia_start = "last"``.
 
     IPOPT's inertia correction factorizes its KKT matrix with no Hessian shift δ_w first at
     every iteration, and only after that fails (the exact Hessian of this nonconvex problem
@@ -278,7 +279,7 @@ def with_idle_variable(problem: Problem) -> Problem:
 
 def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
-    if options.name == "ipopt" and options.hessian == "exact":
+    if options.inertia_start == "last" and options.name == "ipopt" and options.hessian == "exact":
         idle = with_idle_variable(problem)
         lam = None if multipliers is None else (multipliers[0], np.append(multipliers[1], 0.0))
         report = _solve_given(idle, options, progress, lam, counted)

@@ -20,6 +20,9 @@ from predyn.tomlcheck import Table, load_toml
 
 SOLVERS = ("ipopt", "sqpmethod", "snopt")
 HESSIANS = ("limited-memory", "exact")
+# where IPOPT's inertia correction starts each exact-Hessian iteration: "zero", IPOPT's own (the
+# Hessian unshifted first), or "last", the last iteration's shift / 3 (predyn.optim.solvers.with_idle_variable)
+INERTIA_STARTS = ("zero", "last")
 STARTS = ("first_guess", "ipopt")  # where the dynamic solve starts: the first guess, or IPOPT's solution from it
 # Σ τ_i² (the seed's), Σ (τ_i / τ_limit,i)² or Σ (τ_i / S_i(q, q̇))², S the strength surfaces
 EFFORTS = ("torque", "torque_over_limit", "torque_over_strength")
@@ -93,6 +96,7 @@ class SolverOptions:
     options: dict[str, Any] = field(default_factory=dict)  # passed to the solver as they are
     start_iterations: int = 30  # IPOPT, exact Hessian: limited-memory iterations first, then warm-started exact
     start_from: str = "first_guess"  # "ipopt": SNOPT or sqpmethod start from IPOPT's solution of the same NLP
+    inertia_start: str = "zero"  # IPOPT, exact Hessian: "last" starts each iteration's shift from the last one's
 
 
 @dataclass(frozen=True)
@@ -242,6 +246,7 @@ def read_task(path: str | Path, overrides: Sequence[str] = ()) -> StairTask:
         options=dict(options),
         start_iterations=so.integer("start_iterations", solver_defaults.start_iterations, low=0),
         start_from=so.string("start_from", solver_defaults.start_from, choices=STARTS),
+        inertia_start=so.string("inertia_start", solver_defaults.inertia_start, choices=INERTIA_STARTS),
     )
     if solver.start_from == "ipopt" and solver.name == "ipopt":
         raise so.fail("'ipopt' is a start for solver.name = 'snopt' or 'sqpmethod', not for IPOPT itself",
