@@ -240,6 +240,13 @@ def _derivative_options(name: str, derivatives: dict[str, ca.Function]) -> dict[
     return {"jac_fg": jac_fg, "hess_lag": whole}
 
 
+# With the inertia correction started from the last shift, the shift a successful iteration leaves
+# is divided by 10 for the next one (IPOPT's perturb_dec_fact; its own 1/3 kept the shift large
+# where the Hessian no longer needed it: the default case 234 iterations against 181 with 0.1,
+# docs/experiments.md, "IPOPT's inertia correction started from the last shift")
+LAST_SHIFT_DECREASE = 0.1
+
+
 def with_idle_variable(problem: Problem) -> Problem:
     """The problem with one more variable, last, free and in no function: (n + 1,) x; IPOPT solves
     it when ``solver.inertia_start = "last"``.
@@ -280,6 +287,7 @@ def with_idle_variable(problem: Problem) -> Problem:
 def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | None,
                 multipliers: tuple[np.ndarray, np.ndarray] | None = None, counted: int = 0) -> SolverReport:
     if options.inertia_start == "last" and options.name == "ipopt" and options.hessian == "exact":
+        options = replace(options, options={"perturb_dec_fact": LAST_SHIFT_DECREASE, **options.options})
         idle = with_idle_variable(problem)
         lam = None if multipliers is None else (multipliers[0], np.append(multipliers[1], 0.0))
         report = _solve_given(idle, options, progress, lam, counted)
