@@ -252,12 +252,12 @@ def with_idle_variable(problem: Problem) -> Problem:
     it when ``solver.inertia_start = "last"``.
 
     IPOPT's inertia correction factorizes its KKT matrix with no Hessian shift δ_w first at
-    every iteration, and only after that fails (the exact Hessian of this nonconvex problem
-    nearly always has the wrong inertia) a shift from the last one; a variable in no function
-    and without bounds makes that first matrix singular, so after three iterations IPOPT's
-    degeneracy test calls the Hessian degenerate and from then on starts each iteration from
-    the last iteration's shift / 3 (Wächter & Biegler 2006, §3.1; IPOPT's
-    ``PDPerturbationHandler``): one factorization an iteration saved where δ_w = 0 would fail.
+    every iteration, and only after that fails (in most iterations of this nonconvex problem)
+    a shift from the last one; a variable in no function and without bounds makes that first
+    matrix singular, so after three iterations IPOPT's degeneracy test calls the Hessian
+    degenerate and from then on starts each iteration from the last iteration's shift times
+    ``perturb_dec_fact`` (Wächter & Biegler 2006, §3.1; IPOPT's ``PDPerturbationHandler``):
+    one factorization an iteration saved where δ_w = 0 would fail.
     The idle variable's step is 0 (its rows of the KKT system are δ_w Δx = 0)."""
     n = problem.x0.size
     x = ca.MX.sym("x", n + 1)
