@@ -290,10 +290,10 @@ def _solve_once(problem: Problem, options: SolverOptions, progress: Progress | N
         options = replace(options, options={"perturb_dec_fact": LAST_SHIFT_DECREASE, **options.options})
         idle = with_idle_variable(problem)
         lam = None if multipliers is None else (multipliers[0], np.append(multipliers[1], 0.0))
-        report = _solve_given(idle, options, progress, lam, counted)
+        report = _solve_given(idle, options, progress, lam, counted)  # non-finite: already on idle's x0
         n = problem.x0.size
-        return finite_report(replace(report, x=report.x[:n], multipliers=None if report.multipliers is None else
-                                     (report.multipliers[0], report.multipliers[1][:n])), problem)
+        return replace(report, x=report.x[:n], multipliers=None if report.multipliers is None else
+                       (report.multipliers[0], report.multipliers[1][:n]))
     return _solve_given(problem, options, progress, multipliers, counted)
 
 

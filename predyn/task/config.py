@@ -21,7 +21,8 @@ from predyn.tomlcheck import Table, load_toml
 SOLVERS = ("ipopt", "sqpmethod", "snopt")
 HESSIANS = ("limited-memory", "exact")
 # where IPOPT's inertia correction starts each exact-Hessian iteration: "zero", IPOPT's own (the
-# Hessian unshifted first), or "last", the last iteration's shift / 3 (predyn.optim.solvers.with_idle_variable)
+# Hessian unshifted first), or "last", the last iteration's shift × solvers.LAST_SHIFT_DECREASE
+# (predyn.optim.solvers.with_idle_variable)
 INERTIA_STARTS = ("zero", "last")
 STARTS = ("first_guess", "ipopt")  # where the dynamic solve starts: the first guess, or IPOPT's solution from it
 # Σ τ_i² (the seed's), Σ (τ_i / τ_limit,i)² or Σ (τ_i / S_i(q, q̇))², S the strength surfaces
