@@ -46,22 +46,24 @@ def test_no_stair_avoidance_example_switches_only_that_term_off():
 
 def test_default_example_is_the_seed_case_with_human_joints_under_the_constant_limits():
     """examples/stair_climb.toml, the default, is seed_joints.toml with passive moments and the
-    effort over strength, its torques bounded by the seed's constant limits, and human_joints.toml's
-    limited-memory start (50 iterations). human_joints.toml is the default with the strength
-    surfaces as the bound."""
+    effort over strength, its torques bounded by the seed's constant limits, human_joints.toml's
+    limited-memory start (50 iterations), IPOPT's inertia correction from the last shift and ten
+    refinement rounds. human_joints.toml is the default with the strength surfaces as the bound,
+    under IPOPT's own inertia correction and six rounds (its documented solve)."""
     default, seed = read_task(EXAMPLES / "stair_climb.toml"), read_task(EXAMPLES / "seed_joints.toml")
     assert default.objective == dataclasses.replace(seed.objective, effort="torque_over_strength")
     assert default.passive_moments and not seed.passive_moments
     assert default.terms == seed.terms and default.terms["torque_limits"]["strength"] == "constant"
-    assert (default.stairs, default.motion, default.discretization, default.model_file) == (
-        seed.stairs, seed.motion, seed.discretization, seed.model_file)
-    assert default.solver == dataclasses.replace(seed.solver, start_iterations=50) != seed.solver
+    assert (default.stairs, default.motion, default.model_file) == (seed.stairs, seed.motion, seed.model_file)
+    assert default.discretization == dataclasses.replace(seed.discretization, refine=10) != seed.discretization
+    assert default.solver == dataclasses.replace(seed.solver, start_iterations=50, inertia_start="last")
     human = read_task(EXAMPLES / "human_joints.toml")
     limits = dict(default.terms["torque_limits"], strength="surface")
     assert human.terms == {**default.terms, "torque_limits": limits}
-    assert (human.objective, human.solver, human.passive_moments, human.stairs, human.motion, human.discretization) == (
-        default.objective, default.solver, default.passive_moments, default.stairs, default.motion,
-        default.discretization)
+    assert human.solver == dataclasses.replace(default.solver, inertia_start="zero")
+    assert human.discretization == seed.discretization
+    assert (human.objective, human.passive_moments, human.stairs, human.motion) == (
+        default.objective, default.passive_moments, default.stairs, default.motion)
 
 
 
@@ -97,7 +99,7 @@ BAD = [
     ('name = "ipopt"', 'name = "fmincon"', "solver.name", "'ipopt', 'sqpmethod', 'snopt'"),
     ('name = "ipopt"', 'name = "ipopt"\nstart_from = "ipopt"', "solver.start_from", "not for IPOPT itself"),
     ('name = "ipopt"', 'name = "snopt"\nstart_from = "ipopt_then"', "solver.start_from", "'first_guess', 'ipopt'"),
-    ('name = "ipopt"', 'name = "ipopt"\ninertia_start = "first"', "solver.inertia_start", "'zero', 'last'"),
+    ('inertia_start = "last"', 'inertia_start = "first"', "solver.inertia_start", "'zero', 'last'"),
     ("step_length = 0.254       # m, tread\n", "", "stairs.step_length", "required key is missing"),
     ("[discretization]", "[terms.teleport]\nenabled = false\n\n[discretization]", "terms", "unknown term 'teleport'"),
     ("[discretization]", "[terms.strike_knee_flexion]\nenabled = true\nmin_deg = 170\n\n[discretization]",
