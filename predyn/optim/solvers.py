@@ -242,7 +242,7 @@ def _derivative_options(name: str, derivatives: dict[str, ca.Function]) -> dict[
 
 # With the inertia correction started from the last shift, the shift a successful iteration leaves
 # is divided by 10 for the next one (IPOPT's perturb_dec_fact; its own 1/3 kept the shift large
-# where the Hessian no longer needed it: the default case 234 iterations against 181 with 0.1,
+# where the Hessian no longer needed it: the default case 234 iterations against 201 with 0.1,
 # docs/experiments.md, "IPOPT's inertia correction started from the last shift")
 LAST_SHIFT_DECREASE = 0.1
 
